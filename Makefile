@@ -1,0 +1,29 @@
+# camplan — two commands on a fresh machine: `make run` and `make test`.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: run test lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/camplan run environments/room10.yaml --out results/room10
+
+test: $(STAMP)
+	$(BIN)/ruff check camplan tests benchmarks
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check camplan tests benchmarks
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/visibility.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,139 @@
+"""Study files: one YAML document describing a space, its cameras, its targets and the goal.
+
+A study is validated with pydantic; any problem is raised as a one-line
+:class:`~camplan.errors.StudyError` naming the file, the field and the problem.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from camplan.cameras import (
+    CameraType,
+    CameraTypeSpec,
+    CandidateTable,
+    MountSpec,
+    generate_candidates,
+)
+from camplan.environment import Environment, EnvironmentSpec
+from camplan.errors import StudyError, field_path
+from camplan.targets import TargetSamples, TargetSpec, sample_targets
+from camplan.visibility import VisibilityMatrix, visibility_matrix
+
+
+class RequirementSpec(BaseModel):
+    """What the placement must achieve: every target sample seen by ``k`` cameras, with either
+    ``cameras`` (m, FIX_CAM) or a coverage fraction ``coverage`` (p, MIN_CAM); ``budget`` caps
+    the total camera cost instead of their number."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    k: int = Field(1, ge=1)
+    cameras: int | None = Field(None, ge=1)
+    coverage: float | None = Field(None, gt=0, le=1)
+    budget: float | None = Field(None, gt=0)
+
+    @model_validator(mode="after")
+    def _one_goal(self) -> RequirementSpec:
+        if self.cameras is not None and self.coverage is not None:
+            raise ValueError("give either cameras (m) or coverage (p), not both")
+        return self
+
+
+class StudySpec(BaseModel):
+    """The whole study file."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str | None = None
+    description: str | None = None
+    environment: EnvironmentSpec
+    camera_types: list[CameraTypeSpec]
+    mounts: list[MountSpec]
+    targets: TargetSpec
+    requirement: RequirementSpec = RequirementSpec()
+
+    @model_validator(mode="after")
+    def _names(self) -> StudySpec:
+        names = [t.name for t in self.camera_types]
+        if not names:
+            raise ValueError("at least one camera type is needed")
+        if len(set(names)) != len(names):
+            raise ValueError("camera type names must be unique")
+        if not self.mounts:
+            raise ValueError("at least one mount rule is needed")
+        return self
+
+
+@dataclass
+class Study:
+    """A loaded study: geometry, candidates and target samples, ready for the matrix.
+
+    Attributes:
+        name: the study's name (file stem by default).
+        spec: the validated file contents.
+        environment, camera_types, candidates, targets, requirement: the pipeline inputs.
+        path: the file it came from (None when built in code).
+    """
+
+    name: str
+    spec: StudySpec
+    environment: Environment
+    camera_types: list[CameraType]
+    candidates: CandidateTable
+    targets: TargetSamples
+    requirement: RequirementSpec
+    path: Path | None = None
+
+    @classmethod
+    def from_spec(cls, spec: StudySpec, base_dir: Path | str = ".", name: str = "study",
+                  path: Path | None = None) -> Study:
+        environment = Environment.from_spec(spec.environment, base_dir)
+        camera_types = [CameraType.from_spec(t) for t in spec.camera_types]
+        candidates = generate_candidates(spec.mounts, camera_types, environment)
+        targets = sample_targets(spec.targets, environment)
+        return cls(spec.name or name, spec, environment, camera_types, candidates, targets,
+                   spec.requirement, path)
+
+    def visibility(self, backend: str = "auto", **options) -> VisibilityMatrix:
+        """Shortcut for :func:`camplan.visibility_matrix` on this study."""
+        return visibility_matrix(self.environment, self.candidates, self.targets,
+                                 backend=backend, **options)
+
+
+def parse_study(text: str, path: str = "<study>") -> StudySpec:
+    """Validate YAML text; errors become a one-line ``StudyError`` for ``path``."""
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else "YAML"
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise StudyError(f"invalid YAML ({problem})", field=where, path=path) from None
+    if not isinstance(document, dict):
+        raise StudyError("a study file must be a YAML mapping", path=path)
+    try:
+        return StudySpec.model_validate(document)
+    except ValidationError as error:
+        first = error.errors()[0]
+        message = first["msg"].removeprefix("Value error, ")
+        if first["type"] == "extra_forbidden":
+            message = "unknown field"
+        raise StudyError(message, field=field_path(first["loc"]) or "study",
+                         path=path) from None
+
+
+def load_study(path: str | Path) -> Study:
+    """Load, validate and discretize a study file (YAML)."""
+    path = Path(path)
+    if not path.is_file():
+        raise StudyError("study file not found", path=str(path))
+    spec = parse_study(path.read_text(), str(path))
+    try:
+        return Study.from_spec(spec, path.parent, name=path.stem, path=path)
+    except StudyError as error:
+        raise error.with_path(str(path)) from None

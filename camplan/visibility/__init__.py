@@ -1,0 +1,17 @@
+"""Stage 4 — visibility: the four conditions, occlusion backends and the sparse matrix."""
+
+from camplan.visibility.backends import (
+    DEFAULT_TOLERANCE,
+    EmbreeBackend,
+    FclBackend,
+    available_backends,
+    make_backend,
+)
+from camplan.visibility.conditions import PairReport, explain_pairs
+from camplan.visibility.matrix import BuildStats, VisibilityMatrix, visibility_matrix
+
+__all__ = [
+    "DEFAULT_TOLERANCE", "BuildStats", "EmbreeBackend", "FclBackend", "PairReport",
+    "VisibilityMatrix", "available_backends", "explain_pairs", "make_backend",
+    "visibility_matrix",
+]
