@@ -111,7 +111,8 @@ def main() -> None:
         "segment is cast, and one segment serves every orientation and occluder start at a "
         "position. Peak MB is the peak resident memory of a fresh process that loads the study "
         "and builds the matrix (Python and libraries included). Speed-ups are FCL seconds / "
-        "Embree seconds in the same run, for the whole build and for the segment queries alone (the cheap tests are shared code).", "",
+        "Embree seconds in the same run, for the whole build and for the segment queries "
+        "alone (the cheap tests are shared code).", "",
         *lines, ""])
     write_text(args.out, text)
     print(f"wrote {args.out}")

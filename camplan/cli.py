@@ -55,7 +55,9 @@ def _save_plot(vm, study, path: Path, title: str) -> None:
 
     from camplan.report import plot_coverage_map
 
-    figure, ax = plt.subplots(figsize=(8, 7))
+    xmin, ymin, xmax, ymax = study.environment.bounds
+    aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)
+    figure, ax = plt.subplots(figsize=(9, min(max(7 * aspect, 3.5), 9) + 1))
     plot_coverage_map(vm, study.environment, ax=ax, title=title)
     figure.tight_layout()
     with atomic_path(path) as temporary:
@@ -114,8 +116,8 @@ def visibility(
 def _markdown_summary(summary: dict) -> str:
     lines = [f"# {summary['study']} — visibility summary", "",
              summary.get("description") or "", "", "| quantity | value |", "|---|---|"]
-    lines += [f"| {key} | {value} |" for key, value in summary.items()
-              if key not in ("study", "description")]
+    lines += [f"| {key} | {value:.4g} |" if isinstance(value, float) else f"| {key} | {value} |"
+              for key, value in summary.items() if key not in ("study", "description")]
     return "\n".join(lines) + "\n\n![coverage map](coverage.png)\n"
 
 

@@ -94,7 +94,8 @@ def plot_coverage_map(vm: VisibilityMatrix, environment: Environment,
                label="not seen")
     ax.figure.colorbar(scatter, ax=ax, shrink=0.8, label=label)
     plot_cameras(vm.candidates, ax, chosen)
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8,
+              frameon=False)
     if title:
         ax.set_title(title)
     return ax

@@ -212,8 +212,8 @@ def visibility_matrix(
             blocked = occlusion.blocked(cameras.position[cam[cast]], centres[pos[cast]])
             stats.occlusion_seconds += time.perf_counter() - cast_started
             seen = ~blocked[back.ravel()]
-            rows.append(tgt[seen])
-            cols.append(cam[pair[seen]])
+            rows.append(tgt[seen].astype(np.int32))  # int32 halves what the chunks keep
+            cols.append(cam[pair[seen]].astype(np.int32))
             data.append(pixel_density(length[seen], targets.half_width) if values == "density"
                         else np.ones(int(seen.sum())))
             stats.chunks += 1
