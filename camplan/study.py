@@ -10,7 +10,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from camplan.cameras import (
     CameraType,
@@ -57,16 +64,23 @@ class StudySpec(BaseModel):
     targets: TargetSpec
     requirement: RequirementSpec = RequirementSpec()
 
-    @model_validator(mode="after")
-    def _names(self) -> StudySpec:
-        names = [t.name for t in self.camera_types]
+    # Field validators (not a model validator) so the error names the field.
+    @field_validator("camera_types")
+    @classmethod
+    def _names(cls, camera_types: list[CameraTypeSpec]) -> list[CameraTypeSpec]:
+        names = [t.name for t in camera_types]
         if not names:
             raise ValueError("at least one camera type is needed")
         if len(set(names)) != len(names):
             raise ValueError("camera type names must be unique")
-        if not self.mounts:
+        return camera_types
+
+    @field_validator("mounts")
+    @classmethod
+    def _some_mounts(cls, mounts: list[MountSpec]) -> list[MountSpec]:
+        if not mounts:
             raise ValueError("at least one mount rule is needed")
-        return self
+        return mounts
 
 
 @dataclass
@@ -123,8 +137,15 @@ def parse_study(text: str, path: str = "<study>") -> StudySpec:
         message = first["msg"].removeprefix("Value error, ")
         if first["type"] == "extra_forbidden":
             message = "unknown field"
-        raise StudyError(message, field=field_path(first["loc"]) or "study",
-                         path=path) from None
+        # pydantic puts the tried member of a union (``int``, ``list[float]``) in the location;
+        # it is not a field of the file
+        location = tuple(part for part in first["loc"] if not _is_type_tag(part))
+        raise StudyError(message, field=field_path(location) or "study", path=path) from None
+
+
+def _is_type_tag(part: str | int) -> bool:
+    return isinstance(part, str) and (part in {"int", "float", "str", "bool", "none"}
+                                      or "[" in part)
 
 
 def load_study(path: str | Path) -> Study:

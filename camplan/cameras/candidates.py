@@ -111,6 +111,10 @@ class CandidateTable:
                 f"pitch {np.degrees(self.pitch[index]):.1f}°")
 
 
+#: Metres off the surface at which a wall mount's position is tested for free space.
+SURFACE_PROBE = 1e-6
+
+
 def _edge_samples(ring: np.ndarray, spacing: float, inward_sign: float):
     """Points every ``spacing`` along each edge of a closed CCW ring (centred on the edge, so
     corners are avoided) with the unit normal pointing to the left × ``inward_sign``."""
@@ -135,8 +139,12 @@ def _wall_positions(spec: MountSpec, environment: Environment):
     if spec.on in ("obstacles", "all"):
         rings += [(np.asarray(o.footprint.exterior.coords), -1.0) for o in environment.obstacles]
     points, normals = [], []
+    doors = shapely.union_all(environment.openings) if environment.openings else None
     for ring, sign in rings:
         p, n = _edge_samples(ring, spec.spacing, sign)
+        if doors is not None:  # no wall to mount on in a doorway
+            on_wall = shapely.distance(shapely.points(p), doors) > 1e-6
+            p, n = p[on_wall], n[on_wall]
         points.append(p + spec.offset * n)
         normals.append(n)
     xy = np.concatenate(points) if points else np.zeros((0, 2))
@@ -194,9 +202,15 @@ def generate_candidates(
         else:
             positions = np.asarray(spec.points, dtype=float).reshape(-1, 3)
             reference = np.zeros(len(positions))
+        # Free space is tested a hair off the surface along its normal (``reference`` is the
+        # normal's angle here), so a camera mounted flush on a wall (offset 0) is kept.
+        probe = np.zeros_like(positions)
+        if spec.kind == "wall":
+            probe[:, :2] = SURFACE_PROBE * np.column_stack([np.cos(reference),
+                                                            np.sin(reference)])
         if spec.reference == "absolute":
             reference = np.zeros(len(positions))
-        free = environment.contains(positions)
+        free = environment.contains(positions + probe)
         positions, reference = positions[free], reference[free]
         yaw_offsets = _yaw_offsets(spec)
         pitches = np.radians(np.asarray(spec.pitch_deg, dtype=float))

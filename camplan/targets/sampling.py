@@ -182,10 +182,19 @@ def sample_targets(spec: TargetSpec, environment: Environment) -> TargetSamples:
 
     regions = []
     for index, region in enumerate(spec.regions):
+        where = f"targets.regions[{index}]"
         polygon = Polygon(region.polygon)
         if not polygon.is_valid or polygon.area <= 0:
-            raise StudyError("invalid region polygon", field=f"targets.regions[{index}].polygon")
-        regions.append(orient(polygon, 1.0).intersection(free_area))
+            raise StudyError("invalid region polygon", field=f"{where}.polygon")
+        if region.count is not None and sampling.method == "grid":
+            raise StudyError("count applies to random, stratified and systematic sampling; "
+                             "use spacing or density with grid sampling", field=f"{where}.count")
+        if region.spacing is not None and sampling.method != "grid":
+            raise StudyError(f"spacing applies to grid sampling; use count or density with "
+                             f"{sampling.method} sampling", field=f"{where}.spacing")
+        area = orient(polygon, 1.0).intersection(free_area)
+        # an overlap belongs to the first region listed, so no spot is sampled twice
+        regions.append(area.difference(shapely.union_all(regions)) if regions else area)
     outside = free_area.difference(shapely.union_all(regions)) if regions else free_area
 
     base_spacing, base_count = sampling.spacing, sampling.count or 0

@@ -40,7 +40,8 @@ class RegionSpec(_Strict):
     """A part of the floor sampled with its own density, e.g. a secured area.
 
     ``density`` multiplies the number of samples per square metre (4 = four times denser,
-    i.e. half the grid spacing); ``spacing`` or ``count`` set it explicitly instead.
+    i.e. half the grid spacing); ``spacing`` (grid sampling) or ``count`` (random, stratified
+    and systematic sampling) set it explicitly instead.
     """
 
     polygon: list[tuple[float, float]]
