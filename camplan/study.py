@@ -28,7 +28,13 @@ from camplan.cameras import (
 )
 from camplan.environment import Environment, EnvironmentSpec
 from camplan.errors import StudyError, field_path
-from camplan.targets import TargetSamples, TargetSpec, sample_targets
+from camplan.targets import (
+    TargetSamples,
+    TargetSpec,
+    TrafficPrior,
+    random_walk_prior,
+    sample_targets,
+)
 from camplan.visibility import VisibilityMatrix, visibility_matrix
 
 
@@ -92,6 +98,8 @@ class Study:
         spec: the validated file contents.
         environment, camera_types, candidates, targets, requirement: the pipeline inputs.
         path: the file it came from (None when built in code).
+        prior: the traffic prior when the study declares ``targets.traffic`` (its stationary
+            distribution is already in ``targets.weight``), else None.
     """
 
     name: str
@@ -102,6 +110,7 @@ class Study:
     targets: TargetSamples
     requirement: RequirementSpec
     path: Path | None = None
+    prior: TrafficPrior | None = None
 
     @classmethod
     def from_spec(cls, spec: StudySpec, base_dir: Path | str = ".", name: str = "study",
@@ -110,8 +119,17 @@ class Study:
         camera_types = [CameraType.from_spec(t) for t in spec.camera_types]
         candidates = generate_candidates(spec.mounts, camera_types, environment)
         targets = sample_targets(spec.targets, environment)
+        prior = None
+        if spec.targets.traffic is not None:
+            traffic = spec.targets.traffic
+            try:
+                prior = random_walk_prior(environment, targets, spec.targets.sampling.spacing,
+                                          traffic.move, traffic.toward, traffic.destination)
+            except StudyError as error:
+                raise StudyError(error.problem, field="targets.traffic") from None
+            targets.weight = prior.sample_weights(targets)
         return cls(spec.name or name, spec, environment, camera_types, candidates, targets,
-                   spec.requirement, path)
+                   spec.requirement, path, prior)
 
     def visibility(self, backend: str = "auto", **options) -> VisibilityMatrix:
         """Shortcut for :func:`camplan.visibility_matrix` on this study."""

@@ -1,8 +1,9 @@
 # hallway — the shopping-mall hallway of §3.5.1 "Realistic occupant traffic" (Fig. 3.10).
 #
 # A T-shaped space: a 14 m corridor across the top (y 6–9 m) with an opening at each end,
-# above a 6 m × 6 m hall. People mostly walk from one opening to the other; a later issue's
-# random-walk traffic prior weights the samples accordingly. Four cameras, k = 1.
+# above a 6 m × 6 m hall. People mostly walk from one opening to the other; the
+# random-walk traffic prior (declared under targets.traffic) weights the samples by where
+# walkers spend their time. Four cameras, k = 1.
 name: hallway
 description: T-shaped hallway with two openings on the top side (traffic-prior study)
 environment:
@@ -34,6 +35,9 @@ targets:
   size: 0.2
   angle_of_view_deg: 180
   dori: observe
+  # People walk from one opening to the other: the random-walk prior of §3.5.1 weights the
+  # samples by its stationary distribution. Remove this line for the uniform prior.
+  traffic: {model: random_walk, move: 0.5, toward: 0.99, destination: other}
 requirement:
   k: 1
   cameras: 4

@@ -68,7 +68,10 @@ def test_every_bundled_study_loads(path):
     np.testing.assert_array_equal(by_position.ravel(), by_location.ravel())
     assert np.all((cand.pitch >= -np.pi / 2) & (cand.pitch <= np.pi / 2))
     assert np.all((cand.yaw >= 0) & (cand.yaw < 2 * np.pi))
-    assert np.all(tgt.weight == 1.0)
+    if study.spec.targets.traffic is None:
+        assert np.all(tgt.weight == 1.0) and study.prior is None
+    else:  # weights from the traffic prior, mean 1
+        assert study.prior is not None and tgt.weight.mean() == pytest.approx(1.0)
     if study.spec.targets.occlusion is None:
         assert np.isnan(tgt.beta_start).all()
     else:

@@ -7,9 +7,11 @@ from camplan.targets.spec import (
     RegionSpec,
     SamplingSpec,
     TargetSpec,
+    TrafficSpec,
 )
+from camplan.targets.traffic import TrafficPrior, random_walk_prior
 
 __all__ = [
     "DORI_DENSITY", "OcclusionSpec", "RegionSpec", "SamplingSpec", "TargetSamples", "TargetSpec",
-    "occluder_starts", "sample_targets",
+    "TrafficPrior", "TrafficSpec", "occluder_starts", "random_walk_prior", "sample_targets",
 ]

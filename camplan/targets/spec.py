@@ -77,6 +77,17 @@ class OcclusionSpec(_Strict):
         return 1.5 * self.beta_deg if self.beta_m_deg is None else self.beta_m_deg
 
 
+class TrafficSpec(_Strict):
+    """A traffic prior for the target weights: the random walk of §3.5.1 between the
+    environment's openings (see :func:`camplan.targets.traffic.random_walk_prior`). Needs grid
+    sampling without regions."""
+
+    model: Literal["random_walk"] = "random_walk"
+    move: float = Field(0.5, gt=0, lt=1)
+    toward: float = Field(0.99, ge=0, le=1)
+    destination: Literal["other", "nearest"] = "other"
+
+
 class TargetSpec(_Strict):
     """Targets: square patches of edge ``size`` (2w, metres) centred on the plane at ``height``.
 
@@ -96,9 +107,12 @@ class TargetSpec(_Strict):
     dori: Literal["detect", "observe", "recognize", "identify"] | None = None
     min_density: float | None = Field(None, gt=0)
     occlusion: OcclusionSpec | None = None
+    traffic: TrafficSpec | None = None
 
     @model_validator(mode="after")
     def _one_threshold(self) -> TargetSpec:
+        if self.traffic is not None and (self.sampling.method != "grid" or self.regions):
+            raise ValueError("a traffic prior needs grid sampling without regions")
         given = [name for name in ("min_pixels", "dori", "min_density")
                  if getattr(self, name) is not None]
         if len(given) > 1:

@@ -45,15 +45,37 @@ class CameraArrays(NamedTuple):
                    candidates.width, candidates.height, candidates.d_min, candidates.d_max)
 
 
+def _depth_of_field_and_fov(cameras: CameraArrays, rows: np.ndarray, centre: np.ndarray,
+                            shape) -> np.ndarray:
+    """Shared body of the position stage: each camera column is gathered at ``rows`` and
+    passed through ``shape`` so it broadcasts against ``centre``."""
+    def column(values: np.ndarray) -> np.ndarray:
+        return shape(values[rows])
+
+    position = column(cameras.position)
+    offset = centre - position
+    distance = np.sqrt(np.einsum("...i,...i->...", offset, offset))
+    ok = (distance > 0) & (distance >= column(cameras.d_min)) & (
+        distance <= column(cameras.d_max))
+    x, y, depth = project_with_axes(centre, position, column(cameras.forward),
+                                    column(cameras.right), column(cameras.up),
+                                    column(cameras.fx), column(cameras.fy))
+    return ok & in_image(x, y, depth, column(cameras.width), column(cameras.height))
+
+
 def position_stage(cameras: CameraArrays, cam: np.ndarray, centre: np.ndarray) -> np.ndarray:
     """(K,) bool: depth of field and field of view for camera rows ``cam`` (K,) and target
     centres ``centre`` (K, 3) in metres."""
-    position = cameras.position[cam]
-    distance = np.linalg.norm(centre - position, axis=1)
-    ok = (distance > 0) & (distance >= cameras.d_min[cam]) & (distance <= cameras.d_max[cam])
-    x, y, depth = project_with_axes(centre, position, cameras.forward[cam], cameras.right[cam],
-                                    cameras.up[cam], cameras.fx[cam], cameras.fy[cam])
-    return ok & in_image(x, y, depth, cameras.width[cam], cameras.height[cam])
+    return _depth_of_field_and_fov(cameras, cam, centre, lambda values: values)
+
+
+def position_stage_block(cameras: CameraArrays, rows: np.ndarray,
+                         centres: np.ndarray) -> np.ndarray:
+    """(len(rows), P) bool: the position stage for every camera of ``rows`` against every
+    centre (P, 3), by broadcasting instead of per-pair gathers (the matrix builder's hot
+    path)."""
+    return _depth_of_field_and_fov(cameras, rows, centres[None, :, :],
+                                   lambda values: values[:, None])
 
 
 def angle_of_view_ok(targets: TargetSamples, tgt: np.ndarray, to_camera: np.ndarray) -> np.ndarray:

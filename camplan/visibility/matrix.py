@@ -16,7 +16,7 @@ from camplan.environment import Environment
 from camplan.progress import progress_bar
 from camplan.targets import TargetSamples
 from camplan.visibility.backends import DEFAULT_TOLERANCE, make_backend
-from camplan.visibility.conditions import CameraArrays, orientation_stage, position_stage
+from camplan.visibility.conditions import CameraArrays, orientation_stage, position_stage_block
 
 #: Target-level pairs evaluated at once; bounds the builder's memory (about 0.5 kB a pair).
 DEFAULT_PAIRS_PER_CHUNK = 1 << 20
@@ -198,10 +198,9 @@ def visibility_matrix(
     with progress_bar(n, "visibility", progress) as advance:
         for first in range(0, n, chunk_size):
             chunk = np.arange(first, min(first + chunk_size, n))
-            cam = np.repeat(chunk, n_positions)
-            pos = np.tile(np.arange(n_positions), len(chunk))
-            keep = position_stage(cameras, cam, centres[pos])
-            cam, pos = cam[keep], pos[keep]
+            in_view = position_stage_block(cameras, chunk, centres)
+            cam, pos = np.nonzero(in_view)
+            cam = chunk[cam]
             pair, tgt = _expand_to_samples(pos, offsets)
             ok, length = orientation_stage(cameras, targets, cam[pair], tgt)
             pair, tgt, length = pair[ok], tgt[ok], length[ok]

@@ -1,0 +1,278 @@
+"""Monte-Carlo estimate of the mean visibility η (eq. 3.2) in the continuous target space.
+
+Target samples are drawn afresh — position uniformly over the free floor (or from a traffic
+prior), orientation uniformly, occluder start uniformly within the angle of view, height from a
+height model — and judged by the exact visibility model of :mod:`camplan.visibility` for the
+placed cameras only, never by the grid the placement was optimized on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from camplan.study import Study
+from camplan.targets import TargetSamples, TrafficPrior
+from camplan.visibility import visibility_matrix
+
+#: Two-component mixture of adult heights (metres, mean and standard deviation), U.S. adults
+#: in the spirit of Table 3.3's "bi-normal distribution based on U.S. census data": men
+#: 1.754 ± 0.076, women 1.617 ± 0.071, equally likely.
+CENSUS_HEIGHTS = ((1.754, 0.076), (1.617, 0.071))
+
+
+@dataclass(frozen=True)
+class HeightModel:
+    """How far a sampled target sits above (+) or below (−) the study's target plane, metres.
+
+    Use :meth:`fixed`, :meth:`offset`, :meth:`normal` or :meth:`census`.
+    """
+
+    kind: str = "fixed"
+    offset_m: float = 0.0
+    sd_m: float = 0.0
+
+    @classmethod
+    def fixed(cls) -> HeightModel:
+        """Every target exactly on the plane."""
+        return cls()
+
+    @classmethod
+    def offset(cls, metres: float) -> HeightModel:
+        """Every target ``metres`` above the plane (Table 3.3's ±10 / ±20 cm)."""
+        return cls("offset", float(metres))
+
+    @classmethod
+    def normal(cls, sd_m: float, mean_m: float = 0.0) -> HeightModel:
+        """Offsets drawn from N(mean_m, sd_m²)."""
+        if sd_m < 0:
+            raise ValueError("sd_m must be >= 0")
+        return cls("normal", float(mean_m), float(sd_m))
+
+    @classmethod
+    def census(cls) -> HeightModel:
+        """Offsets of a person's height from the population mean, drawn from the two-component
+        mixture :data:`CENSUS_HEIGHTS` (Table 3.3's "Random")."""
+        return cls("census")
+
+    def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """(n,) offsets in metres."""
+        if self.kind == "fixed":
+            return np.zeros(n)
+        if self.kind == "offset":
+            return np.full(n, self.offset_m)
+        if self.kind == "normal":
+            return rng.normal(self.offset_m, self.sd_m, size=n)
+        if self.kind == "census":
+            (m1, s1), (m2, s2) = CENSUS_HEIGHTS
+            men = rng.random(n) < 0.5
+            heights = np.where(men, rng.normal(m1, s1, n), rng.normal(m2, s2, n))
+            return heights - (m1 + m2) / 2
+        raise ValueError(f"unknown height model {self.kind!r}")
+
+
+@dataclass(frozen=True)
+class VisibilityMap:
+    """Mean visibility per floor cell: ``eta[i, j]`` over x in ``x_edges[i:i+2]`` and y in
+    ``y_edges[j:j+2]`` (metres); NaN where no sample fell; ``counts`` the samples per cell."""
+
+    x_edges: np.ndarray
+    y_edges: np.ndarray
+    eta: np.ndarray
+    counts: np.ndarray
+
+
+@dataclass(frozen=True)
+class MonteCarloEstimate:
+    """η with its 95 % confidence interval (Wilson score), from ``samples`` draws.
+
+    Attributes:
+        eta: fraction of sampled targets seen by at least ``k`` placed cameras.
+        ci: (low, high) 95 % confidence interval of η.
+        samples: number of draws; ``k``: the multiplicity required.
+        map: per-cell visibility for plots.
+        per_camera: (m,) fraction of draws each placed camera sees (its contribution).
+        seed: the seed used.
+    """
+
+    eta: float
+    ci: tuple[float, float]
+    samples: int
+    k: int
+    map: VisibilityMap
+    per_camera: np.ndarray
+    seed: int
+
+    def __str__(self) -> str:
+        low, high = self.ci
+        return f"η = {self.eta:.4f} (95 % CI {low:.4f}–{high:.4f}, {self.samples:,} samples)"
+
+
+@dataclass(frozen=True)
+class FinitePrior:
+    """A prior over a finite set of targets: draws (xy, theta) exactly from ``xy`` (n, 2)
+    metres and ``theta`` (n,) radians with probability ∝ ``weight`` (n,). With it,
+    :func:`monte_carlo` estimates the discrete covered fraction of that set."""
+
+    xy: np.ndarray
+    theta: np.ndarray
+    weight: np.ndarray
+
+    @classmethod
+    def of_targets(cls, targets: TargetSamples) -> FinitePrior:
+        """The study's own target samples, weighted by ρ_j."""
+        return cls(targets.position[:, :2], targets.theta, targets.weight)
+
+    def sample(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+        rows = rng.choice(len(self.weight), size=n, p=self.weight / self.weight.sum())
+        return self.xy[rows].copy(), self.theta[rows].copy()
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (well behaved near 0 and 1)."""
+    if n <= 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def placement_indices(placement: Any, n_candidates: int) -> np.ndarray:
+    """Candidate indices of a placement: a solver result (``.chosen``) or a sequence of ints.
+
+    Raises ``ValueError`` naming the first index out of range.
+    """
+    chosen = getattr(placement, "chosen", placement)
+    chosen = np.asarray(chosen)
+    if chosen.dtype == bool:
+        if chosen.size != n_candidates:
+            raise ValueError(f"a boolean placement needs {n_candidates} entries, "
+                             f"got {chosen.size}")
+        chosen = np.flatnonzero(chosen)
+    if chosen.size and not np.issubdtype(chosen.dtype, np.integer):
+        raise ValueError("a placement is a sequence of candidate indices")
+    chosen = chosen.astype(np.int64).ravel()
+    bad = chosen[(chosen < 0) | (chosen >= n_candidates)]
+    if bad.size:
+        raise ValueError(f"placement names candidate {int(bad[0])}, but the study has "
+                         f"{n_candidates} candidates (0–{n_candidates - 1})")
+    return chosen
+
+
+def _free_positions(study: Study, rng: np.random.Generator, n: int) -> np.ndarray:
+    """(n, 2) points uniform over the free floor, by rejection from the bounding box."""
+    environment = study.environment
+    height = float(study.spec.targets.height)
+    xmin, ymin, xmax, ymax = environment.bounds
+    acceptance = max(environment.floor_area / ((xmax - xmin) * (ymax - ymin)), 0.05)
+    chunks, have = [], 0
+    while have < n:
+        batch = rng.uniform([xmin, ymin], [xmax, ymax],
+                            size=(int((n - have) / acceptance * 1.1) + 16, 2))
+        batch = batch[environment.floor_free(batch, height)]
+        chunks.append(batch)
+        have += len(batch)
+    return np.concatenate(chunks)[:n]
+
+
+def _prior_positions(study: Study, prior, rng: np.random.Generator, n: int):
+    """(xy, theta) from a prior, redrawing points that land outside the free floor."""
+    height = float(study.spec.targets.height)
+    xy, theta = prior.sample(rng, n)
+    for _ in range(100):
+        bad = np.flatnonzero(~study.environment.floor_free(xy, height))
+        if bad.size == 0:
+            break
+        xy[bad], theta[bad] = prior.sample(rng, bad.size)
+    return xy, theta
+
+
+def monte_carlo(
+    study: Study,
+    placement: Any | Sequence[int],
+    samples: int = 100_000,
+    seed: int = 0,
+    k: int | None = None,
+    height_model: HeightModel | None = None,
+    prior: TrafficPrior | FinitePrior | None = None,
+    batch_size: int = 250_000,
+    map_cell: float | None = None,
+    backend: str = "auto",
+    progress: bool | None = None,
+) -> MonteCarloEstimate:
+    """Estimate η of ``placement`` on ``study`` by ``samples`` fresh draws (vectorized batches).
+
+    Args:
+        placement: a solver result (anything with ``.chosen``) or candidate indices.
+        k: multiplicity required (default: the study's requirement).
+        height_model: target height about the plane (default :meth:`HeightModel.fixed`).
+        prior: where to draw positions and orientations from: a :class:`TrafficPrior`
+            (e.g. ``study.prior``), a :class:`FinitePrior`, or anything with
+            ``sample(rng, n) -> (xy, theta)``; default uniform position over the free floor
+            and uniform orientation.
+        map_cell: cell size of the visibility map in metres (default: the target grid spacing,
+            or 1/20 of the floor's larger side).
+    """
+    if int(samples) != samples or samples <= 0:
+        raise ValueError(f"samples must be a positive integer, got {samples!r}")
+    chosen = placement_indices(placement, len(study.candidates))
+    k = study.requirement.k if k is None else int(k)
+    if k < 1:
+        raise ValueError("k must be at least 1")
+    height_model = height_model or HeightModel.fixed()
+    rng = np.random.default_rng(seed)
+    reference = study.targets
+    cameras = study.candidates.subset(chosen)
+    plane = float(study.spec.targets.height)
+    angle_of_view = reference.angle_of_view
+    occluder = reference.guaranteed_occluder  # the true occluder width β, not β_m
+
+    xmin, ymin, xmax, ymax = study.environment.bounds
+    cell = map_cell or study.spec.targets.sampling.spacing or max(xmax - xmin, ymax - ymin) / 20
+    x_edges = np.arange(xmin, xmax + cell, cell)
+    y_edges = np.arange(ymin, ymax + cell, cell)
+    seen_sum = np.zeros((len(x_edges) - 1, len(y_edges) - 1))
+    counts = np.zeros_like(seen_sum)
+    per_camera = np.zeros(len(chosen))
+    visible_total = 0
+    done = 0
+    while done < samples:
+        n = min(batch_size, samples - done)
+        if prior is None:
+            xy = _free_positions(study, rng, n)
+            theta = rng.uniform(0, 2 * np.pi, size=n)
+        else:
+            xy, theta = _prior_positions(study, prior, rng, n)
+        z = plane + height_model.draw(rng, n)
+        if occluder > 0:
+            span = 2 * np.pi if angle_of_view >= 2 * np.pi else angle_of_view - occluder
+            beta_start = rng.uniform(0, span, size=n)
+        else:
+            beta_start = np.full(n, np.nan)
+        batch = TargetSamples(np.column_stack([xy, z]), theta, beta_start, np.ones(n),
+                              np.arange(n), reference.half_width, angle_of_view,
+                              reference.min_pixels, occluder, occluder)
+        if len(chosen):
+            vm = visibility_matrix(study.environment, cameras, batch, backend=backend,
+                                   progress=progress)
+            counts_seen = vm.times_seen()
+            per_camera += np.asarray(vm.binary().sum(axis=0)).ravel()
+        else:
+            counts_seen = np.zeros(n, dtype=np.int64)
+        visible = counts_seen >= k
+        visible_total += int(visible.sum())
+        ix = np.clip(np.searchsorted(x_edges, xy[:, 0], side="right") - 1, 0, len(x_edges) - 2)
+        iy = np.clip(np.searchsorted(y_edges, xy[:, 1], side="right") - 1, 0, len(y_edges) - 2)
+        np.add.at(seen_sum, (ix, iy), visible)
+        np.add.at(counts, (ix, iy), 1)
+        done += n
+    with np.errstate(invalid="ignore", divide="ignore"):
+        eta_map = np.where(counts > 0, seen_sum / counts, np.nan)
+    return MonteCarloEstimate(
+        eta=visible_total / samples, ci=wilson_interval(visible_total, samples),
+        samples=int(samples), k=k, map=VisibilityMap(x_edges, y_edges, eta_map, counts),
+        per_camera=per_camera / samples, seed=seed)
