@@ -6,6 +6,7 @@ A study is validated with pydantic; any problem is raised as a one-line
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -158,6 +159,9 @@ def parse_study(text: str, path: str = "<study>") -> StudySpec:
         # pydantic puts the tried member of a union (``int``, ``list[float]``) in the location;
         # it is not a field of the file
         location = tuple(part for part in first["loc"] if not _is_type_tag(part))
+        named = re.fullmatch(r"([a-z_]+): (.+)", message)
+        if named:  # a model validator naming the field it is about
+            location, message = (*location, named.group(1)), named.group(2)
         raise StudyError(message, field=field_path(location) or "study", path=path) from None
 
 

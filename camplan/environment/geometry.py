@@ -87,7 +87,15 @@ class Environment:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_spec(cls, spec: EnvironmentSpec, base_dir: Path | str = ".") -> Environment:
-        """Build and validate an environment; relative mesh paths resolve from ``base_dir``."""
+        """Build and validate an environment; relative file paths resolve from ``base_dir``."""
+        if spec.dxf is not None:
+            from camplan.environment.dxf import read_dxf
+
+            path = Path(spec.dxf) if Path(spec.dxf).is_absolute() else Path(base_dir) / spec.dxf
+            plan = read_dxf(path, spec.layers, spec.units)
+            spec = spec.model_copy(update={"boundary": plan.boundary, "dxf": None,
+                                           "wall_height": plan.wall_height,
+                                           "obstacles": [*plan.obstacles, *spec.obstacles]})
         boundary = _valid_polygon(spec.boundary, "environment.boundary")
         tolerant_boundary = boundary.buffer(1e-9)
         obstacles = []

@@ -217,6 +217,14 @@ def sample_targets(spec: TargetSpec, environment: Environment) -> TargetSamples:
     if len(xy) == 0:
         raise StudyError("no target sample falls in free space (check spacing/count and "
                          "obstacles)", field="targets.sampling")
+    return samples_at(spec, xy, label)
+
+
+def samples_at(spec: TargetSpec, xy: np.ndarray, region: np.ndarray | None = None
+               ) -> TargetSamples:
+    """Target samples of ``spec`` (orientations, occluder starts, size, threshold) at the
+    given floor positions ``xy`` (P, 2) in metres, on the study's target plane."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     positions = np.column_stack([xy, np.full(len(xy), spec.height)])
     thetas = (np.radians(spec.orientation_offset_deg)
               + 2 * np.pi * np.arange(spec.orientations) / spec.orientations)
@@ -228,5 +236,5 @@ def sample_targets(spec: TargetSpec, environment: Environment) -> TargetSamples:
     return TargetSamples.product(
         positions, np.mod(thetas, 2 * np.pi), starts, spec.size / 2,
         angle_of_view=angle_of_view, min_pixels=spec.threshold_pixels,
-        occluder_width=beta_m, guaranteed_occluder=beta, region=label,
+        occluder_width=beta_m, guaranteed_occluder=beta, region=region,
     )
