@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/camplan run environments/room10.yaml --out results/room10
+	$(BIN)/camplan optimize environments/room10.yaml --out results/room10
 
 test: $(STAMP)
 	$(BIN)/ruff check camplan tests benchmarks

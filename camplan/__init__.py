@@ -2,20 +2,47 @@
 
 Pipeline (one subpackage per stage, data flowing one way): environment → cameras → targets →
 visibility → problems → solvers → evaluation → report.
+
+The names below are imported on first use, so ``import camplan`` stays cheap and, say,
+``camplan.solvers`` does not pull in trimesh.
 """
 
-from camplan.cameras import CameraType, CandidateTable
-from camplan.environment import Environment
-from camplan.errors import StudyError
-from camplan.evaluation import HeightModel, MonteCarloEstimate, monte_carlo
-from camplan.study import Study, load_study
-from camplan.targets import TargetSamples
-from camplan.visibility import VisibilityMatrix, visibility_matrix
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "CameraType", "CandidateTable", "Environment", "HeightModel", "MonteCarloEstimate", "Study",
-    "StudyError", "TargetSamples", "VisibilityMatrix", "__version__", "load_study",
-    "monte_carlo", "visibility_matrix",
-]
+#: public name → module that defines it
+_EXPORTS = {
+    "CameraType": "camplan.cameras",
+    "CandidateTable": "camplan.cameras",
+    "Environment": "camplan.environment",
+    "StudyError": "camplan.errors",
+    "HeightModel": "camplan.evaluation",
+    "MonteCarloEstimate": "camplan.evaluation",
+    "monte_carlo": "camplan.evaluation",
+    "Problem": "camplan.problems",
+    "SolveResult": "camplan.solvers",
+    "solve": "camplan.solvers",
+    "Study": "camplan.study",
+    "load_study": "camplan.study",
+    "TargetSamples": "camplan.targets",
+    "VisibilityMatrix": "camplan.visibility",
+    "visibility_matrix": "camplan.visibility",
+}
+
+__all__ = ["__version__", *sorted(_EXPORTS)]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'camplan' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -137,6 +137,15 @@ class Study:
         return visibility_matrix(self.environment, self.candidates, self.targets,
                                  backend=backend, **options)
 
+    def problem(self, visibility: VisibilityMatrix | None = None, **overrides):
+        """The placement problem of this study's requirement (a :class:`camplan.Problem`);
+        ``overrides`` (``sense``, ``k``, ``cameras``, ``coverage``, …) go to
+        :meth:`Problem.from_visibility`. Builds the matrix unless one is given."""
+        from camplan.problems import Problem  # a later stage; imported only when asked for
+
+        return Problem.from_visibility(visibility or self.visibility(), self.requirement,
+                                       **overrides)
+
 
 def parse_study(text: str, path: str = "<study>") -> StudySpec:
     """Validate YAML text; errors become a one-line ``StudyError`` for ``path``."""

@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 
 import pytest
+import trimesh
+import yaml
 from typer.testing import CliRunner
 
 from camplan import VisibilityMatrix, load_study
@@ -42,15 +44,6 @@ def test_visibility_table_output() -> None:
     assert "fcl" in result.stdout
 
 
-def test_run_writes_the_four_results(tmp_path: Path) -> None:
-    out = tmp_path / "square"
-    result = runner.invoke(app, ["run", str(SQUARE), "--out", str(out)])
-    assert result.exit_code == 0, result.output
-    assert sorted(p.name for p in out.iterdir()) == [
-        "coverage.png", "summary.json", "summary.md", "visibility.npz"]
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["study"] == "square" and summary["k"] == 2
-    assert "coverage.png" in (out / "summary.md").read_text()
 
 
 BAD_CASES = {
@@ -92,3 +85,140 @@ def test_real_subprocess(tmp_path: Path) -> None:
                           text=True, check=False)
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "none.yaml" in done.stderr
+
+
+# ---------------------------------------------------------------------------------- optimize
+@pytest.fixture(scope="module")
+def optimized(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("optimize")
+    result = runner.invoke(app, ["optimize", str(SQUARE), "--solver", "greedy", "--samples",
+                                 "5000", "--out", str(out), "--json", "--bound", "lp"])
+    assert result.exit_code == 0, result.output
+    (out / "stdout.json").write_text(result.stdout)
+    return out
+
+
+def test_optimize_writes_placement_map_and_summary(optimized: Path) -> None:
+    names = sorted(p.name for p in optimized.iterdir())
+    assert names == ["map.png", "placement.yaml", "stdout.json", "summary.json", "summary.md"]
+    summary = json.loads((optimized / "summary.json").read_text())
+    assert summary == json.loads((optimized / "stdout.json").read_text())
+    assert summary["solver"] == "greedy" and summary["cameras"] == 8
+    assert summary["bound"] >= summary["objective"]  # the LP bound of a FIX problem
+    low, high = summary["eta_ci"]
+    assert 0 < low <= summary["eta"] <= high < 1
+    placement = yaml.safe_load((optimized / "placement.yaml").read_text())
+    assert [c["candidate"] for c in placement["cameras"]] == summary["chosen"]
+    study = load_study(SQUARE)
+    first = placement["cameras"][0]
+    assert first["position"] == pytest.approx(study.candidates.position[first["candidate"]])
+    assert (optimized / "map.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_optimize_with_bip_min_and_cameras(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["optimize", str(SQUARE), "--coverage", "0.8", "--k", "1",
+                                 "--time-limit", "10", "--samples", "2000", "--out",
+                                 str(tmp_path), "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["sense"] == "min" and summary["k"] == 1
+    assert summary["status"] in ("optimal", "time_limit")
+    result = runner.invoke(app, ["optimize", str(SQUARE), "--cameras", "3", "--solver",
+                                 "annealing", "--time-limit", "1", "--samples", "2000",
+                                 "--out", str(tmp_path / "fix"), "--json"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["cameras"] <= 3
+
+
+def test_optimize_infeasible_min_exits_1(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["optimize", str(ROOT / "environments" / "lab.yaml"),
+                                 "--coverage", "1.0", "--out", str(tmp_path / "out")])
+    assert result.exit_code == 1
+    assert "drop-unreachable" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_evaluate_and_render_a_placement(optimized: Path, tmp_path: Path) -> None:
+    placement = optimized / "placement.yaml"
+    result = runner.invoke(app, ["evaluate", str(SQUARE), str(placement), "--samples", "5000",
+                                 "--json", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    evaluation = json.loads(result.stdout)
+    assert len(evaluation["cameras"]) == 8
+    assert all(0 < camera["sees"] < 1 for camera in evaluation["cameras"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["evaluation.json", "map.png"]
+    scene_path = tmp_path / "scene.glb"
+    result = runner.invoke(app, ["render", str(SQUARE), str(placement), "--out",
+                                 str(scene_path)])
+    assert result.exit_code == 0, result.output
+    scene = trimesh.load(scene_path)
+    assert isinstance(scene, trimesh.Scene)
+    frusta = [name for name in scene.geometry if name.endswith("frustum")]
+    assert len(frusta) == 8 and "environment" in scene.geometry
+
+
+def test_evaluate_a_hand_made_camera(tmp_path: Path) -> None:
+    placement = tmp_path / "hand.yaml"
+    placement.write_text(yaml.safe_dump({"cameras": [
+        {"type": "standard", "position": [0.1, 3.5, 1.5], "yaw_deg": 0, "pitch_deg": 0},
+        {"type": "standard", "position": [6.9, 3.5, 1.5], "yaw_deg": 180}]}))
+    result = runner.invoke(app, ["evaluate", str(SQUARE), str(placement), "--samples", "4000",
+                                 "--k", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    evaluation = json.loads(result.stdout)
+    assert [c["candidate"] for c in evaluation["cameras"]] == [-1, -1]
+    assert evaluation["eta"] > 0.2
+
+
+def test_compare_writes_html_and_markdown(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["compare", str(SQUARE), "--solvers", "bip,greedy,swap",
+                                 "--repeats", "2", "--time-limit", "5", "--samples", "2000",
+                                 "--out", str(tmp_path), "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert [row["solver"] for row in report["rows"]] == ["bip", "greedy", "swap"]
+    assert [row["runs"] for row in report["rows"]] == [1, 2, 2]
+    page = (tmp_path / "report.html").read_text()
+    assert page.count("<tr>") == 1 + 3  # header and one row per solver
+    assert page.count("data:image/png;base64,") == 3
+    markdown = (tmp_path / "report.md").read_text()
+    assert "| bip |" in markdown and "![convergence](convergence.png)" in markdown
+    for name in ("convergence.png", "bars.png", "placements.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_solvers_lists_availability() -> None:
+    result = runner.invoke(app, ["solvers", "--json"])
+    assert result.exit_code == 0
+    rows = {row["solver"]: row for row in json.loads(result.stdout)["solvers"]}
+    assert rows["bip"]["available"] and rows["bip"]["exact"]
+    assert {"greedy", "lp", "annealing"} <= set(rows)
+
+
+@pytest.mark.parametrize(("arguments", "expected"), [
+    (["optimize", "{study}", "--solver", "gurobi"], "unknown solver 'gurobi'"),
+    (["optimize", "{study}", "--bound", "qp"], "--bound"),
+    (["optimize", "{missing}"], "study file not found"),
+    (["optimize", "{bad_yaml}"], "invalid YAML"),
+    (["compare", "{study}", "--solvers", "greedy,nope"], "unknown solver 'nope'"),
+    (["evaluate", "{study}", "{unknown_candidate}"], "cameras[0].candidate: unknown candidate"),
+    (["evaluate", "{study}", "{missing}"], "placement file not found"),
+    (["render", "{study}", "{unknown_candidate}", "--out", "{out}/s.glb"], "unknown candidate"),
+    (["render", "{study}", "{unknown_candidate}", "--out", "{out}/s.obj"], "expected a .glb"),
+])
+def test_bad_inputs_exit_2_with_one_line_and_no_output(tmp_path: Path, arguments, expected):
+    bad_yaml = tmp_path / "bad.yaml"
+    bad_yaml.write_text("targets: [oops\n")
+    unknown = tmp_path / "placement.yaml"
+    unknown.write_text(yaml.safe_dump({"cameras": [{"candidate": 9999}]}))
+    out = tmp_path / "out"
+    values = {"study": str(SQUARE), "missing": str(tmp_path / "nope.yaml"),
+              "bad_yaml": str(bad_yaml), "unknown_candidate": str(unknown), "out": str(out)}
+    command = [a.format(**values) for a in arguments]
+    if command[0] in ("optimize", "compare"):
+        command += ["--out", str(out)]
+    result = runner.invoke(app, command)
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and expected in lines[0], result.stderr
+    assert not out.exists()

@@ -1,5 +1,12 @@
 """Stage 7 — evaluation: Monte-Carlo mean visibility η in the continuous space."""
 
+from camplan.evaluation.baselines import orientation_blind_study, uniform_placement
+from camplan.evaluation.min_cameras import (
+    MinCamerasResult,
+    Step,
+    min_cameras_by_fix,
+    min_cameras_by_refinement,
+)
 from camplan.evaluation.monte_carlo import (
     CENSUS_HEIGHTS,
     FinitePrior,
@@ -11,5 +18,7 @@ from camplan.evaluation.monte_carlo import (
     wilson_interval,
 )
 
-__all__ = ["CENSUS_HEIGHTS", "FinitePrior", "HeightModel", "MonteCarloEstimate", "VisibilityMap",
-           "monte_carlo", "placement_indices", "wilson_interval"]
+__all__ = ["CENSUS_HEIGHTS", "FinitePrior", "HeightModel", "MinCamerasResult",
+           "MonteCarloEstimate", "Step", "VisibilityMap", "min_cameras_by_fix",
+           "min_cameras_by_refinement", "monte_carlo", "orientation_blind_study",
+           "placement_indices", "uniform_placement", "wilson_interval"]

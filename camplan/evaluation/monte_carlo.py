@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from camplan.cameras import CandidateTable
 from camplan.study import Study
 from camplan.targets import TargetSamples, TrafficPrior
 from camplan.visibility import visibility_matrix
@@ -138,7 +139,7 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     p = successes / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
 
 
 def placement_indices(placement: Any, n_candidates: int) -> np.ndarray:
@@ -207,7 +208,9 @@ def monte_carlo(
     """Estimate η of ``placement`` on ``study`` by ``samples`` fresh draws (vectorized batches).
 
     Args:
-        placement: a solver result (anything with ``.chosen``) or candidate indices.
+        placement: a solver result (anything with ``.chosen``), candidate indices, a boolean
+            mask over the candidates, or a :class:`~camplan.cameras.CandidateTable` of cameras
+            of its own (e.g. :func:`~camplan.evaluation.uniform_placement`).
         k: multiplicity required (default: the study's requirement).
         height_model: target height about the plane (default :meth:`HeightModel.fixed`).
         prior: where to draw positions and orientations from: a :class:`TrafficPrior`
@@ -219,14 +222,18 @@ def monte_carlo(
     """
     if int(samples) != samples or samples <= 0:
         raise ValueError(f"samples must be a positive integer, got {samples!r}")
-    chosen = placement_indices(placement, len(study.candidates))
+    if isinstance(placement, CandidateTable):  # cameras of their own, e.g. a baseline
+        cameras = placement
+        chosen = np.arange(len(cameras))
+    else:
+        chosen = placement_indices(placement, len(study.candidates))
+        cameras = study.candidates.subset(chosen)
     k = study.requirement.k if k is None else int(k)
     if k < 1:
         raise ValueError("k must be at least 1")
     height_model = height_model or HeightModel.fixed()
     rng = np.random.default_rng(seed)
     reference = study.targets
-    cameras = study.candidates.subset(chosen)
     plane = float(study.spec.targets.height)
     angle_of_view = reference.angle_of_view
     occluder = reference.guaranteed_occluder  # the true occluder width β, not β_m

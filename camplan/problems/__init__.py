@@ -1,0 +1,34 @@
+"""Placement problems: the coverage matrix with its requirements, and their BIP formulation.
+
+`Problem` is the single hand-off between geometry and optimization (DESIGN.md §3): every solver
+sees a `Problem`, never geometry.
+"""
+
+from camplan.problems.families import (
+    Connectivity,
+    Localization,
+    Stereo,
+    Tracking,
+    partial_coverage,
+)
+from camplan.problems.formulation import Formulation, formulate
+from camplan.problems.problem import (
+    COVERAGE_TOLERANCE,
+    Feasibility,
+    Problem,
+    UnreachableSamplesError,
+)
+
+__all__ = [
+    "COVERAGE_TOLERANCE",
+    "Connectivity",
+    "Feasibility",
+    "Formulation",
+    "Localization",
+    "Problem",
+    "Stereo",
+    "Tracking",
+    "UnreachableSamplesError",
+    "formulate",
+    "partial_coverage",
+]
