@@ -37,9 +37,9 @@ class Comparison:
     estimates: dict = field(default_factory=dict)
 
 
-def _median_run(runs: list) -> Any:
+def _median_run(runs: list, sense: str) -> Any:
     """The run whose objective is the (lower) median; runs without a placement sort last."""
-    sign = -1 if runs[0].info.get("sense", "fix") == "fix" else 1
+    sign = -1 if sense == "fix" else 1
     ordered = sorted(runs, key=lambda r: (r.objective is None,
                                           0 if r.objective is None else sign * r.objective))
     return ordered[(len(ordered) - 1) // 2]
@@ -57,9 +57,7 @@ def run_comparison(study: Any, problem: Any, solvers: list[str], repeats: int = 
             for seed in range(count):
                 runs.append(solve(problem, name, time_limit=time_limit, seed=seed))
                 advance()
-            for run in runs:
-                run.info.setdefault("sense", problem.sense)
-            median = _median_run(runs)
+            median = _median_run(runs, problem.sense)
             bounds = [r.bound for r in runs if r.bound is not None]
             best_bound = (min(bounds) if problem.sense == "fix" else max(bounds)) if bounds \
                 else None
