@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from camplan.cameras import CandidateTable
+from camplan.progress import progress_bar
 from camplan.study import Study
 from camplan.targets import TargetSamples, TrafficPrior
 from camplan.visibility import visibility_matrix
@@ -192,6 +193,29 @@ def _prior_positions(study: Study, prior, rng: np.random.Generator, n: int):
     return xy, theta
 
 
+def _draw_batch(study: Study, rng: np.random.Generator, n: int, prior,
+                height_model: HeightModel) -> TargetSamples:
+    """``n`` fresh target samples: position and orientation (uniform or from ``prior``),
+    height from ``height_model``, occluder start uniform inside the angle of view. The
+    occluder has the true width β the study guards against, not the discretization's β_m."""
+    reference = study.targets
+    if prior is None:
+        xy = _free_positions(study, rng, n)
+        theta = rng.uniform(0, 2 * np.pi, size=n)
+    else:
+        xy, theta = _prior_positions(study, prior, rng, n)
+    z = float(study.spec.targets.height) + height_model.draw(rng, n)
+    occluder, angle_of_view = reference.guaranteed_occluder, reference.angle_of_view
+    if occluder > 0:
+        span = 2 * np.pi if angle_of_view >= 2 * np.pi else angle_of_view - occluder
+        beta_start = rng.uniform(0, span, size=n)
+    else:
+        beta_start = np.full(n, np.nan)
+    return TargetSamples(np.column_stack([xy, z]), theta, beta_start, np.ones(n),
+                         np.arange(n), reference.half_width, angle_of_view,
+                         reference.min_pixels, occluder, occluder)
+
+
 def monte_carlo(
     study: Study,
     placement: Any | Sequence[int],
@@ -233,10 +257,6 @@ def monte_carlo(
         raise ValueError("k must be at least 1")
     height_model = height_model or HeightModel.fixed()
     rng = np.random.default_rng(seed)
-    reference = study.targets
-    plane = float(study.spec.targets.height)
-    angle_of_view = reference.angle_of_view
-    occluder = reference.guaranteed_occluder  # the true occluder width β, not β_m
 
     xmin, ymin, xmax, ymax = study.environment.bounds
     cell = map_cell or study.spec.targets.sampling.spacing or max(xmax - xmin, ymax - ymin) / 20
@@ -247,36 +267,26 @@ def monte_carlo(
     per_camera = np.zeros(len(chosen))
     visible_total = 0
     done = 0
-    while done < samples:
-        n = min(batch_size, samples - done)
-        if prior is None:
-            xy = _free_positions(study, rng, n)
-            theta = rng.uniform(0, 2 * np.pi, size=n)
-        else:
-            xy, theta = _prior_positions(study, prior, rng, n)
-        z = plane + height_model.draw(rng, n)
-        if occluder > 0:
-            span = 2 * np.pi if angle_of_view >= 2 * np.pi else angle_of_view - occluder
-            beta_start = rng.uniform(0, span, size=n)
-        else:
-            beta_start = np.full(n, np.nan)
-        batch = TargetSamples(np.column_stack([xy, z]), theta, beta_start, np.ones(n),
-                              np.arange(n), reference.half_width, angle_of_view,
-                              reference.min_pixels, occluder, occluder)
-        if len(chosen):
-            vm = visibility_matrix(study.environment, cameras, batch, backend=backend,
-                                   progress=progress)
-            counts_seen = vm.times_seen()
-            per_camera += np.asarray(vm.binary().sum(axis=0)).ravel()
-        else:
-            counts_seen = np.zeros(n, dtype=np.int64)
-        visible = counts_seen >= k
-        visible_total += int(visible.sum())
-        ix = np.clip(np.searchsorted(x_edges, xy[:, 0], side="right") - 1, 0, len(x_edges) - 2)
-        iy = np.clip(np.searchsorted(y_edges, xy[:, 1], side="right") - 1, 0, len(y_edges) - 2)
-        np.add.at(seen_sum, (ix, iy), visible)
-        np.add.at(counts, (ix, iy), 1)
-        done += n
+    with progress_bar(samples, "monte carlo", progress) as advance:
+        while done < samples:
+            n = min(batch_size, samples - done)
+            batch = _draw_batch(study, rng, n, prior, height_model)
+            xy = batch.position[:, :2]
+            if len(chosen):
+                vm = visibility_matrix(study.environment, cameras, batch, backend=backend,
+                                       progress=False)
+                counts_seen = vm.times_seen()
+                per_camera += np.asarray(vm.binary().sum(axis=0)).ravel()
+            else:
+                counts_seen = np.zeros(n, dtype=np.int64)
+            visible = counts_seen >= k
+            visible_total += int(visible.sum())
+            ix = np.clip(np.searchsorted(x_edges, xy[:, 0], side="right") - 1, 0, len(x_edges) - 2)
+            iy = np.clip(np.searchsorted(y_edges, xy[:, 1], side="right") - 1, 0, len(y_edges) - 2)
+            np.add.at(seen_sum, (ix, iy), visible)
+            np.add.at(counts, (ix, iy), 1)
+            done += n
+            advance(n)
     with np.errstate(invalid="ignore", divide="ignore"):
         eta_map = np.where(counts > 0, seen_sum / counts, np.nan)
     return MonteCarloEstimate(
