@@ -328,14 +328,13 @@ def test_marginal_draws_follow_the_marginal_distribution():
     scoring = model.scoring(problem)
     base = cov.State.of(model, scoring, np.zeros(0, np.int64))
     log_p = np.log(marginal_probabilities(problem))
-    rng = cov.new_rng(0)
+    orders = cov.marginal_orders(log_p, 4000, np.random.default_rng(0))
     picks = np.zeros(4)
-    for _ in range(4000):
+    for order in orders:
         chosen = np.zeros(4, bool)
-        best = np.zeros(3)
-        cov.marginal_draws(1, log_p, rng, base.counts, base.sizes, base.sums, base.occupancy,
-                           base.chosen, chosen, best, np.zeros((4, 2)), model.columns,
-                           model.packing, scoring.as_tuple(), model.threshold)
+        cov.marginal_draws(order[None], log_p, base.counts, base.sizes, base.sums,
+                           base.occupancy, base.chosen, chosen, np.zeros(3), np.zeros((4, 2)),
+                           model.columns, model.packing, scoring.as_tuple(), model.threshold)
         picks[np.flatnonzero(chosen)] += 1
     np.testing.assert_allclose(picks / picks.sum(), [0.1, 0.2, 0.3, 0.4], atol=0.03)
 

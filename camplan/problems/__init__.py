@@ -18,6 +18,7 @@ from camplan.problems.problem import (
     Problem,
     UnreachableSamplesError,
 )
+from camplan.problems.reductions import dominated_candidates, dominators, without_dominated
 
 __all__ = [
     "COVERAGE_TOLERANCE",
@@ -29,6 +30,9 @@ __all__ = [
     "Stereo",
     "Tracking",
     "UnreachableSamplesError",
+    "dominated_candidates",
+    "dominators",
     "formulate",
     "partial_coverage",
+    "without_dominated",
 ]

@@ -418,7 +418,9 @@ class Problem:
                 return explicit
             return getattr(requirement, attribute, None) if requirement is not None else None
 
-        k = pick(k, "k") or 1
+        k = pick(k, "k")
+        if k is None:
+            k = 1  # an explicit k (even a bad one, e.g. 0) is left for __post_init__ to check
         if sense is None:
             goal_cameras, goal_budget = pick(cameras, "cameras"), pick(budget, "budget")
             goal_coverage = pick(coverage, "coverage")
@@ -442,7 +444,7 @@ class Problem:
         if sense == "min":
             options.setdefault("coverage", coverage)
         return cls(
-            matrix=matrix, sense=sense, k=int(k), cameras=cameras, budget=budget,
+            matrix=matrix, sense=sense, k=k, cameras=cameras, budget=budget,
             weights=getattr(targets, "weight", None),
             costs=getattr(candidates, "cost", None),
             groups=options.pop("groups", getattr(candidates, "location", None)),

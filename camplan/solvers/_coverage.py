@@ -51,6 +51,7 @@ __all__ = [
     "Scoring",
     "State",
     "column_counts",
+    "marginal_orders",
     "move_delta",
     "new_rng",
     "random_placement",
@@ -469,7 +470,7 @@ def covered_value(counts, row_value, threshold):
     return total
 
 
-@_jit
+@_jit_inline
 def apply_column(column, sign, counts, row_value, threshold, col_ptr, col_rows, col_vals):
     """Add (sign +1) or remove (−1) one camera's column from ``counts``; returns ΔW."""
     delta = 0.0
@@ -483,7 +484,7 @@ def apply_column(column, sign, counts, row_value, threshold, col_ptr, col_rows, 
     return delta
 
 
-@_jit
+@_jit_inline
 def move_delta(out, into, counts, row_value, threshold, col_ptr, col_rows, col_vals):
     """ΔW of removing candidate ``out`` and adding ``into`` (either −1 for none).
 
@@ -515,7 +516,7 @@ def move_delta(out, into, counts, row_value, threshold, col_ptr, col_rows, col_v
     return delta
 
 
-@_jit
+@_jit_inline
 def addition_delta(column, counts, row_value, threshold, col_ptr, col_rows, col_vals):
     """ΔW of adding ``column`` to ``counts`` (read only): one straight, branch-free pass
     over its non-zeros."""
@@ -531,7 +532,7 @@ def addition_delta(column, counts, row_value, threshold, col_ptr, col_rows, col_
 # ---------------------------------------------------------------------------- greedy gains
 
 
-@_jit
+@_jit_inline
 def surrogate_gain(column, counts, row_value, k, threshold, col_ptr, col_rows, col_vals):
     """Σ_j r_j (min(c_j + a_ji, k) − c_j) over the samples not yet covered: the increase of the
     submodular surrogate Σ_j r_j min(c_j, k) ("every sample split into k instances")."""
@@ -568,7 +569,7 @@ def _in_groups_of(group, candidate, member_ptr, member_groups):
     return False
 
 
-@_jit
+@_jit_inline
 def can_enter(into, out, chosen, occupancy, cost_sum, n_chosen, packing):
     """Whether adding ``into`` (after removing ``out``, −1 for a pure addition) keeps every
     packing constraint: not chosen, not forced out, its groups free, the same exactly-one
@@ -850,14 +851,15 @@ def apply_column_with_gains(column, sign, counts, gains, row_value, threshold, c
 
 
 @_jit
-def best_exchange(fixed_size, state, gains, correction, touched_mark, touched, columns, rows,
-                  packing, scoring, threshold, tolerance):
+def best_exchange(fixed_size, state, gains, correction, columns, rows, packing, scoring,
+                  threshold, tolerance):
     """The best improving move of the 1-exchange neighbourhood (Algorithm 3).
 
     Exchanges (remove b, add c) for every removable chosen b and every c; additions and
     removals too unless ``fixed_size`` (additions while below the camera limit). For each b
-    the gains after removing b are g_c + correction_c, the correction summed over the samples
-    b sees and the candidates seeing them. Returns (Δ, out, into) with −1 for "none"; Δ ≤
+    the gains after removing b are g_c + correction_c (``correction``: (N,) scratch), summed
+    over the samples b sees — only those b's removal uncovers or brings within reach — and
+    the candidates seeing them. Returns (Δ, out, into) with −1 for "none"; Δ ≤
     ``tolerance`` means no improving move (then out = into = −2).
     """
     chosen, slots, counts, occupancy, sizes, sums = (state[0], state[1], state[3], state[4],
@@ -880,29 +882,22 @@ def best_exchange(fixed_size, state, gains, correction, touched_mark, touched, c
     for s in range(sizes[0]):
         b = slots[s]
         loss = 0.0
-        n_touched = 0
+        correction[:] = 0.0
         for p in range(col_ptr[b], col_ptr[b + 1]):
             j = col_rows[p]
             value = row_value[j]
-            if value == 0.0:
-                continue
             count = counts[j]
             after = count - col_vals[p]
-            was = count >= threshold
-            now = after >= threshold
-            if was and not now:
-                loss += value
+            if value == 0.0 or after >= threshold or count + 1.0 < threshold:
+                continue  # still covered without b, or out of reach of any one camera
+            was = np.float64(count >= threshold)
+            loss += value * was
+            # Gains change from [c + a ≥ thr] − was to [c − a_b + a ≥ thr] (now = 0).
             for q in range(row_ptr[j], row_ptr[j + 1]):
-                c = row_cols[q]
                 a = row_vals[q]
-                old_gain = (1.0 if count + a >= threshold else 0.0) - (1.0 if was else 0.0)
-                new_gain = (1.0 if after + a >= threshold else 0.0) - (1.0 if now else 0.0)
-                if old_gain != new_gain:
-                    if not touched_mark[c]:
-                        touched_mark[c] = True
-                        touched[n_touched] = c
-                        n_touched += 1
-                    correction[c] += value * (new_gain - old_gain)
+                correction[row_cols[q]] += value * (
+                    np.float64(after + a >= threshold)
+                    - np.float64(count + a >= threshold) + was)
         if not fixed_size and signature[b] == -1:
             delta = _score(sums[0] - loss, sums[2] - camera_term[b], scoring) - base
             if delta > best_delta:
@@ -913,9 +908,6 @@ def best_exchange(fixed_size, state, gains, correction, touched_mark, touched, c
                 delta = _score(covered, sums[2] - camera_term[b] + camera_term[c], scoring) - base
                 if delta > best_delta:
                     best_delta, best_out, best_into = delta, b, c
-        for t in range(n_touched):
-            correction[touched[t]] = 0.0
-            touched_mark[touched[t]] = False
     return best_delta, best_out, best_into
 
 
@@ -923,36 +915,31 @@ def best_exchange(fixed_size, state, gains, correction, touched_mark, touched, c
 
 
 @_jit
-def marginal_draws(n_draws, log_probability, rng, base_counts, base_sizes, base_sums,
+def marginal_draws(orders, log_probability, base_counts, base_sizes, base_sums,
                    base_occupancy, forced_chosen, best_chosen, best, trace, columns, packing,
                    scoring, threshold):
-    """``n_draws`` draws of Algorithm 4: cameras sampled without replacement with probability
-    ∝ exp(``log_probability``) (single-camera coverage), by the Gumbel-top-k trick — sorting
-    log p_i + Gumbel noise gives the order of successive draws, and skipping candidates that
-    break a packing constraint conditions each draw on feasibility. Exactly-one groups get
-    their member first (zero-probability members in random order), then the others fill the
-    camera limit/budget; zero-probability candidates outside exactly-one groups are skipped.
-    With a per-camera term the best prefix of each draw counts.
+    """Evaluate draws of Algorithm 4 given as candidate orders (D, N) — row d the order in
+    which draw d picks cameras (`marginal_orders`: Gumbel-top-k, i.e. successive sampling
+    without replacement ∝ P); skipping candidates that break a packing constraint conditions
+    each pick on feasibility. Exactly-one groups get their member first, then the others fill
+    the camera limit/budget; zero-probability candidates outside exactly-one groups are
+    skipped. With a per-camera term the best prefix of each draw counts.
 
     ``base_*``: the state of the forced-in cameras; ``best_chosen`` (N,) bool and ``best``
     [score, found, trace rows] receive the best draw; ``trace`` (B, 2): (draw, score).
-    Returns the number of feasible draws evaluated.
+    Returns the number of draws that served every exactly-one group.
     """
     col_ptr, col_rows, col_vals = columns
     member_ptr, member_groups, signature, allowed, costs, budget, max_cameras = packing
     row_value, camera_term = scoring[0], scoring[2]
     n = log_probability.size
-    keys = np.empty(n)
     counts = base_counts.copy()
     occupancy = base_occupancy.copy()
     chosen = np.zeros(n, np.bool_)
     picked = np.empty(n, np.int64)
     evaluated = 0
-    for draw in range(n_draws):
-        for i in range(n):
-            gumbel = -math.log(-math.log(_uniform(rng) * (1.0 - 1e-16) + 1e-300))
-            keys[i] = (log_probability[i] if log_probability[i] > -1e300 else -1e10) + gumbel
-        order = np.argsort(-keys)
+    for draw in range(orders.shape[0]):
+        order = orders[draw]
         counts[:] = base_counts
         occupancy[:] = base_occupancy
         chosen[:] = forced_chosen
@@ -1025,6 +1012,16 @@ def marginal_draws(n_draws, log_probability, rng, base_counts, base_sizes, base_
     return evaluated
 
 
+def marginal_orders(log_probability: np.ndarray, draws: int,
+                    rng: np.random.Generator) -> np.ndarray:
+    """(draws, N) int64: each row the order of successive draws without replacement with
+    probability ∝ exp(log_probability) — the Gumbel-top-k trick (sort log p_i + Gumbel noise,
+    descending); zero-probability candidates (−inf) come last, in random order."""
+    keys = np.where(np.isfinite(log_probability), log_probability, -1e10) + \
+        rng.gumbel(size=(draws, log_probability.size))
+    return np.argsort(-keys, axis=1, kind="stable").astype(np.int64)
+
+
 # ---------------------------------------------------------------------------- warm-up
 
 _warm = False
@@ -1049,6 +1046,12 @@ def warm_up() -> None:
     rng = new_rng(0)
     surrogate_gains(np.ones(3, bool), state.counts, scoring.row_value, model.k, model.threshold,
                     *columns)
+    # Kernels the solvers also call directly from Python (each has its own dispatcher).
+    surrogate_gain(1, state.counts, scoring.row_value, model.k, model.threshold, *columns)
+    addition_delta(1, state.counts, scoring.row_value, model.threshold, *columns)
+    counts = state.counts.copy()
+    apply_column(1, 1.0, counts, scoring.row_value, model.threshold, *columns)
+    covered_value(counts, scoring.row_value, model.threshold)
     move_delta(0, 2, state.counts, scoring.row_value, model.threshold, *columns)
     best_slots = np.zeros(3, np.int32)
     best = np.zeros(4)
@@ -1064,11 +1067,11 @@ def warm_up() -> None:
     gains = exact_gains(state.counts, scoring.row_value, model.threshold, *columns)
     correction = np.zeros(3)
     for fixed in (True, False):
-        best_exchange(fixed, state.as_tuple(), gains, correction, np.zeros(3, bool),
-                      np.zeros(3, np.int64), columns, rows, packing, score, model.threshold,
-                      1e-9)
+        best_exchange(fixed, state.as_tuple(), gains, correction, columns, rows, packing, score,
+                      model.threshold, 1e-9)
     apply_move(0, 2, state.as_tuple(), gains, columns, rows, packing, score, model.threshold)
-    marginal_draws(2, np.zeros(3), rng, np.zeros(4), np.zeros(2, np.int64), np.zeros(3),
-                   np.zeros(model.n_groups, np.int32), np.zeros(3, bool), np.zeros(3, bool),
-                   np.zeros(3), trace, columns, packing, score, model.threshold)
+    marginal_draws(np.zeros((2, 3), np.int64), np.zeros(3), np.zeros(4), np.zeros(2, np.int64),
+                   np.zeros(3), np.zeros(model.n_groups, np.int32), np.zeros(3, bool),
+                   np.zeros(3, bool), np.zeros(3), trace, columns, packing, score,
+                   model.threshold)
     _warm = True

@@ -1,10 +1,14 @@
 """``bip``: the exact binary integer programme solved by HiGHS through highspy.
 
-The problem's identical target rows are collapsed first (`Problem.collapsed`), the BIP of
+The problem's identical target rows are collapsed first (`Problem.collapsed`), dominated
+candidates are forced out (`camplan.problems.reductions`; exact), the BIP of
 `camplan.problems.formulation` is passed to HiGHS as column-wise arrays in a single call, and
-the placement is evaluated on the original problem. At a time limit the incumbent comes back
-with HiGHS's dual bound and the gap (status "time_limit"); without an incumbent, a greedy
-placement (`camplan.solvers._repair`) stands in so that a feasible answer is still returned.
+the placement is evaluated on the original problem. A warm start — a given placement, the
+greedy placement, or the answer of any registered heuristic run first (e.g. ``"annealing"``)
+— becomes HiGHS's first incumbent, so it also prunes every node whose bound cannot beat it.
+At a time limit the incumbent comes back with HiGHS's dual bound and the gap (status
+"time_limit"); without an incumbent, a greedy placement (`camplan.solvers._repair`) stands in
+so that a feasible answer is still returned.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from camplan.problems import Problem, formulate
+from camplan.problems.reductions import lift, without_dominated
 from camplan.solvers import _highs
 from camplan.solvers._repair import round_and_repair
 from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
@@ -35,11 +40,18 @@ class Bip(Solver):
         HiGHS worker threads (None: HiGHS decides). Changing the count between solves restarts
         HiGHS's process-wide thread pool.
     warm_start:
-        A placement (indices or boolean mask) to start from, or "greedy" for the greedy
-        placement of `camplan.solvers._repair`; HiGHS uses it as its first incumbent when it
-        is feasible (it helps at time limits on large FIX problems).
+        A placement (indices or boolean mask) to start from; "greedy" for the greedy
+        placement of `camplan.solvers._repair`; or the name of another registered solver
+        (e.g. "annealing", "swap"), run first with the same seed and, under a time limit, a
+        ``heuristic_share`` of it. HiGHS uses the placement as its first incumbent (and so as
+        a cutoff) when it is feasible; it helps at time limits on large FIX problems.
+    heuristic_share:
+        Fraction of the time limit a named warm-start solver may use (default 0.2).
     collapse:
         Merge identical target rows before building the model (exact; on by default).
+    reduce:
+        Force out dominated candidates before building the model (exact; on by default;
+        `camplan.problems.reductions`).
     presolve:
         HiGHS presolve on (default) or off.
     verbose:
@@ -54,16 +66,22 @@ class Bip(Solver):
     requires = (("highspy", "highspy"),)
 
     def __init__(self, gap: float = 1e-4, threads: int | None = None,
-                 warm_start: Any = None, collapse: bool = True, presolve: bool = True,
-                 verbose: bool = False, highs_options: dict[str, Any] | None = None) -> None:
+                 warm_start: Any = None, heuristic_share: float = 0.2, collapse: bool = True,
+                 reduce: bool = True, presolve: bool = True, verbose: bool = False,
+                 highs_options: dict[str, Any] | None = None) -> None:
         if not (np.isfinite(gap) and gap >= 0):
             raise ValueError(f"gap must be a finite number >= 0, got {gap!r}")
         if threads is not None and (not isinstance(threads, int) or threads < 1):
             raise ValueError(f"threads must be None or an integer >= 1, got {threads!r}")
+        if not 0 < heuristic_share < 1:
+            raise ValueError(f"heuristic_share must lie in (0, 1), got {heuristic_share!r}")
+        _check_warm_start(warm_start, self.name)
         self.gap = float(gap)
         self.threads = threads
         self.warm_start = warm_start
+        self.heuristic_share = float(heuristic_share)
         self.collapse = collapse
+        self.reduce = reduce
         self.presolve = presolve
         self.verbose = verbose
         self.highs_options = dict(highs_options or {})
@@ -72,7 +90,17 @@ class Bip(Solver):
                clock: Clock) -> SolveResult:
         import highspy
 
+        start_placement = None
+        if self.warm_start is not None:
+            start_placement = _start_placement(problem, self.warm_start, seed, clock,
+                                               self.heuristic_share)
         reduced = problem.collapsed()[0] if self.collapse else problem
+        dominated = 0
+        if self.reduce:
+            reduced, dominator = without_dominated(reduced)
+            dominated = int(np.count_nonzero(dominator != -1))
+            if start_placement is not None and dominated:
+                start_placement = lift(problem.mask(start_placement).nonzero()[0], dominator)
         formulation = formulate(reduced)
         highs = _highs.new_highs(self.verbose)
         _highs.load(highs, formulation)
@@ -83,9 +111,9 @@ class Bip(Solver):
             **self.highs_options,
         })
         _highs.use_threads(highs, self.threads)
-        if self.warm_start is not None:
+        if start_placement is not None:
             start = highspy.HighsSolution()
-            start.col_value = formulation.start(_start_placement(problem, self.warm_start)).tolist()
+            start.col_value = formulation.start(start_placement).tolist()
             highs.setSolution(start)
         trace = _highs.ProgressTrace(clock.elapsed())
         trace.attach(highs)
@@ -115,6 +143,9 @@ class Bip(Solver):
             "native_status": native,
             "rows": problem.n_targets,
             "collapsed_rows": reduced.n_targets,
+            "dominated_candidates": dominated,
+            "warm_start_objective": None if start_placement is None
+            else problem.objective(start_placement),
             "model_columns": formulation.n_columns,
             "model_rows": formulation.n_rows,
             "model_nonzeros": formulation.constraints.nnz,
@@ -124,10 +155,30 @@ class Bip(Solver):
         return self.finish(problem, clock, chosen, status, bound, trace.rows, message, details)
 
 
-def _start_placement(problem: Problem, warm_start: Any) -> Any:
-    """The placement a ``warm_start`` option stands for."""
+def _check_warm_start(warm_start: Any, solver: str) -> None:
+    """Reject a warm-start name that is neither "greedy" nor a registered solver (early, with
+    the list of names)."""
+    if not isinstance(warm_start, str) or warm_start == "greedy":
+        return
+    from camplan.solvers import registered
+
+    names = [name for name in registered() if name != solver]
+    if warm_start not in names:
+        raise ValueError(f"warm_start must be a placement, 'greedy' or the name of a solver "
+                         f"({', '.join(names)}), got {warm_start!r}")
+
+
+def _start_placement(problem: Problem, warm_start: Any, seed: int = 0,
+                     clock: Clock | None = None, share: float = 0.2) -> Any:
+    """The placement a ``warm_start`` option stands for: the placement itself, the greedy
+    placement, or the answer of the named solver (given ``share`` of the time left)."""
     if isinstance(warm_start, str):
-        if warm_start != "greedy":
-            raise ValueError(f"warm_start must be a placement or 'greedy', got {warm_start!r}")
-        return round_and_repair(problem)
+        if warm_start == "greedy":
+            return round_and_repair(problem)
+        from camplan.solvers import get_solver
+
+        remaining = None if clock is None else clock.remaining()
+        limit = None if remaining is None else share * remaining
+        result = get_solver(warm_start)().solve(problem, time_limit=limit, seed=seed)
+        return result.chosen if result.has_placement else round_and_repair(problem)
     return warm_start

@@ -19,7 +19,7 @@ import numpy as np
 from camplan.problems import Formulation, Problem, formulate
 from camplan.solvers._repair import round_and_repair
 from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
-from camplan.solvers.bip import _start_placement
+from camplan.solvers.bip import _check_warm_start, _start_placement
 
 __all__ = ["BipCbc"]
 
@@ -65,7 +65,8 @@ class BipCbc(Solver):
     threads:
         CBC threads (None: CBC's default, one).
     warm_start:
-        A placement to pass as CBC's MIP start, or "greedy".
+        A placement to pass as CBC's MIP start, "greedy", or the name of another registered
+        solver run first (as for ``bip``, with a fifth of the time limit).
     collapse:
         Merge identical target rows before building the model.
     verbose:
@@ -83,6 +84,7 @@ class BipCbc(Solver):
             raise ValueError(f"gap must be a finite number >= 0, got {gap!r}")
         if threads is not None and (not isinstance(threads, int) or threads < 1):
             raise ValueError(f"threads must be None or an integer >= 1, got {threads!r}")
+        _check_warm_start(warm_start, self.name)
         self.gap = float(gap)
         self.threads = threads
         self.warm_start = warm_start
@@ -111,7 +113,7 @@ class BipCbc(Solver):
         formulation = formulate(reduced)
         model, variables = _pulp_model(formulation)
         if self.warm_start is not None:
-            start = formulation.start(_start_placement(problem, self.warm_start))
+            start = formulation.start(_start_placement(problem, self.warm_start, seed, clock))
             for variable, value in zip(variables, start.tolist(), strict=True):
                 variable.setInitialValue(value)
         log, failure, offset = "", "", 0.0

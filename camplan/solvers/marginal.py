@@ -8,7 +8,8 @@ exactly, and the best of ``draws`` draws is returned. With a per-camera penalty 
 prefix of each draw counts (a draw is an ordered list).
 
 Sampling uses the Gumbel-top-k trick (sorting log P_i + Gumbel noise gives successive draws
-without replacement), so one draw costs O(N log N + Σ nnz of its cameras).
+without replacement), vectorized in numpy over a chunk of draws, so one draw costs
+O(N log N + Σ nnz of its cameras).
 """
 
 from __future__ import annotations
@@ -21,8 +22,10 @@ from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, regis
 
 __all__ = ["Marginal", "marginal_probabilities"]
 
-#: Draws per kernel call (the clock is checked between calls).
+#: Draws per kernel call (the clock is checked between calls) ...
 CHUNK = 256
+#: ... and at most this many candidate-order entries generated at once (memory).
+CHUNK_ELEMENTS = 2_000_000
 
 
 def marginal_probabilities(problem: Problem) -> np.ndarray:
@@ -77,25 +80,28 @@ class Marginal(Solver):
         with np.errstate(divide="ignore"):
             log_probability = np.where(probability > 0, np.log(probability), -np.inf)
         base = cov.State.of(model, scoring, np.flatnonzero(model.forced))
-        rng = cov.new_rng(seed, 2)
+        rng = np.random.default_rng([seed, 2])
         best_chosen = base.chosen.copy()
         best = np.zeros(3)  # score, found, trace rows
         trace_buffer = np.zeros((64, 2))
         trace: list = []
         total = self.draws if self.max_iterations is None else self.max_iterations
+        # Draw orders are generated CHUNK_ELEMENTS at a time (vectorized Gumbel-top-k).
+        chunk_draws = max(1, min(CHUNK, CHUNK_ELEMENTS // max(model.n_candidates, 1)))
         done = evaluated = 0
         finished = True
         while done < total:
             if clock.expired():
                 finished = False
                 break
-            chunk = min(CHUNK, total - done)
+            chunk = min(chunk_draws, total - done)
             started = clock.elapsed()
+            orders = cov.marginal_orders(log_probability, chunk, rng)
             best[2] = 0.0
             evaluated += cov.marginal_draws(
-                chunk, log_probability, rng, base.counts, base.sizes, base.sums,
-                base.occupancy, base.chosen, best_chosen, best, trace_buffer, model.columns,
-                model.packing, scoring.as_tuple(), model.threshold)
+                orders, log_probability, base.counts, base.sizes, base.sums, base.occupancy,
+                base.chosen, best_chosen, best, trace_buffer, model.columns, model.packing,
+                scoring.as_tuple(), model.threshold)
             ended = clock.elapsed()
             for draw, score in trace_buffer[:int(best[2])]:
                 trace.append((started + (ended - started) * (draw + 1) / chunk, score, None))

@@ -14,7 +14,8 @@ placements, so camplan uses f itself with a calibrated T.) Proposals that would 
 packing constraint (camera limit, budget, groups, forced cameras) are rejected outright, and
 every proposal costs O(nnz of the two columns) by the merge walk of `_coverage.move_delta`.
 
-The best placement the chain visits is returned. Temperature: given, or calibrated from the
+The best placement the chain visits is returned, after (``polish``, default) a best-improvement
+exchange descent from it. Temperature: given, or calibrated from the
 start (``acceptance``): T = −mean(Δ < 0) / ln(acceptance) over sampled proposals, so that a
 typical worsening move is accepted with that probability.
 
@@ -33,6 +34,7 @@ from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
 from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
 from camplan.solvers.greedy import greedy_placement
+from camplan.solvers.swap import _monotone, local_search
 
 __all__ = ["Chain", "Metropolis", "start_placement"]
 
@@ -210,11 +212,14 @@ class Metropolis(Solver):
     neighbourhood:
         Exchange a camera only for one of the ``neighbourhood`` candidates sharing the most
         target samples with it (None: any candidate).
+    polish:
+        Finish with a best-improvement exchange descent (`camplan.solvers.swap.local_search`)
+        from the best placement sampled (default True; it never makes the answer worse).
     max_iterations:
         Total proposals (overrides ``moves``).
 
     ``info``: ``temperature``, ``moves``, ``proposals`` (moves that kept packing),
-    ``accepted``.
+    ``accepted``, ``polish_moves``.
     """
 
     name = "metropolis"
@@ -224,7 +229,7 @@ class Metropolis(Solver):
 
     def __init__(self, temperature: float | None = None, acceptance: float = 0.02,
                  moves: int = 1_000_000, start: Any = None, neighbourhood: int | None = None,
-                 max_iterations: int | None = None) -> None:
+                 polish: bool = True, max_iterations: int | None = None) -> None:
         _check_common(max_iterations, neighbourhood, start)
         if temperature is not None and not (np.isfinite(temperature) and temperature >= 0):
             raise ValueError(f"temperature must be None or a finite number >= 0, "
@@ -238,6 +243,7 @@ class Metropolis(Solver):
         self.moves = moves
         self.start = start
         self.neighbourhood = neighbourhood
+        self.polish = bool(polish)
         self.max_iterations = max_iterations
 
     def solve(self, problem: Problem, time_limit: float | None = None,
@@ -260,8 +266,13 @@ class Metropolis(Solver):
             temperature = calibrated_temperature(chain.sample_deltas(500), self.acceptance)
         moves = self.moves if self.max_iterations is None else self.max_iterations
         finished = chain.run(moves, temperature, clock, trace)
-        info = {"temperature": temperature, "moves": chain.moves, "proposals": chain.proposals,
-                "accepted": chain.accepted}
         best = chain.best_placement() if chain.found else chain.current_placement()
+        polish_moves = 0
+        if self.polish and finished:
+            best, polish_moves, stopped = local_search(problem, best, clock, trace=trace)
+            finished = stopped is None
+            trace = _monotone(trace, problem.sense)
+        info = {"temperature": temperature, "moves": chain.moves, "proposals": chain.proposals,
+                "accepted": chain.accepted, "polish_moves": polish_moves}
         return self.finish(problem, clock, best, status="feasible" if finished else "time_limit",
                            trace=trace, info=info)

@@ -49,8 +49,6 @@ def local_search(problem: Problem, start: np.ndarray, clock: Clock,
     gains = cov.exact_gains(state.counts, scoring.row_value, model.threshold, *model.columns)
     n = model.n_candidates
     correction = np.zeros(n)
-    touched_mark = np.zeros(n, bool)
-    touched = np.zeros(n, np.int64)
     fixed_size = model.fixed_size
     scale = max(float(np.abs(scoring.row_value).sum()), float(np.abs(scoring.camera_term).sum()),
                 1.0)
@@ -71,8 +69,8 @@ def local_search(problem: Problem, start: np.ndarray, clock: Clock,
             stopped = "time_limit"
             break
         _, out, into = cov.best_exchange(
-            fixed_size, state.as_tuple(), gains, correction, touched_mark, touched,
-            model.columns, model.rows, model.packing, score, model.threshold, tolerance)
+            fixed_size, state.as_tuple(), gains, correction, model.columns, model.rows,
+            model.packing, score, model.threshold, tolerance)
         if out == -2:
             break
         cov.apply_move(out, into, state.as_tuple(), gains, model.columns, model.rows,

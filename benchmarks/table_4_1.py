@@ -1,0 +1,296 @@
+"""Table 4.1 of the dissertation, re-run with camplan's solvers (issue 4).
+
+On ``complex1`` and ``complex2`` (8 cameras, k = 2) and on ``square`` for 2–8 cameras: the
+objective and seconds of the exact BIP (HiGHS, gap 0) and of greedy, swap, marginal,
+metropolis and annealing (default options, several seeds), next to the dissertation's
+Table 4.1; plus greedy against the optimum for k = 1 (the (1 − 1/e) guarantee). Writes
+``results/table_4_1.md`` and the convergence plot ``results/table_4_1_convergence.png``
+(objective vs seconds, one line per solver, seed 0).
+
+Proving the BIP optimum takes minutes to hours here, so BIP results are cached in
+``results/table_4_1_bip.json``, keyed by a digest of the problem (matrix, weights, groups, k,
+m): a changed environment or discretization is solved again. ``--rerun-bip`` ignores the
+cache; ``--bip-time-limit`` caps each BIP run (an unproven run reports its gap).
+
+    python benchmarks/table_4_1.py               # everything (cached BIP: ~1 minute)
+    python benchmarks/table_4_1.py --seeds 3 --no-square
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import platform
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from camplan import load_study
+from camplan.atomic import write_text
+from camplan.problems import Problem
+from camplan.solvers import _coverage, solve
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "results"
+HEURISTICS = ["greedy", "swap", "marginal", "metropolis", "annealing"]
+#: Dissertation Table 4.1 (objective, seconds); "Heuristic" is Algorithm 3 (our swap).
+PAPER = {
+    "complex1": {"bip": (353, 1552.4), "greedy": (339, 0.002014), "swap": (344, 0.0297),
+                 "metropolis": (352, 0.6784), "annealing": (350, 1.957046)},
+    "complex2": {"bip": (2336, 101320.6), "greedy": (2164, 0.1362), "swap": (2029, 0.440203),
+                 "metropolis": (2290, 1.109044), "annealing": (2336, 7.739528)},
+}
+PAPER_NAMES = {"complex1": "Environment 1", "complex2": "Environment 2"}
+TOLERANCE = {"annealing": 0.005, "metropolis": 0.01}
+
+
+def make_problem(environment: str, cameras: int, k: int) -> Problem:
+    study = load_study(ROOT / "environments" / f"{environment}.yaml")
+    return Problem.from_visibility(study.visibility(), study.requirement, cameras=cameras, k=k)
+
+
+def digest(problem: Problem) -> str:
+    """Identifies a problem's data (matrix, weights, location groups, k, m, sense)."""
+    h = hashlib.sha256()
+    for array in (problem.matrix.indptr, problem.matrix.indices, problem.matrix.data,
+                  problem.weights, problem.groups.indptr, problem.groups.indices):
+        h.update(np.ascontiguousarray(array).tobytes())
+    h.update(f"{problem.sense}/{problem.k}/{problem.cameras}".encode())
+    return h.hexdigest()[:16]
+
+
+class BipCache:
+    """BIP results by problem digest, stored as JSON next to the report."""
+
+    def __init__(self, path: Path, rerun: bool) -> None:
+        self.path = path
+        self.entries = {} if rerun or not path.exists() else json.loads(path.read_text())
+
+    def get(self, problem: Problem, label: str, time_limit: float) -> dict:
+        key = digest(problem)
+        entry = self.entries.get(key)
+        if entry is None or (entry["status"] != "optimal" and entry["time_limit"] < time_limit):
+            print(f"  bip {label}: solving (time limit {time_limit:g} s) ...", flush=True)
+            result = solve(problem, "bip", time_limit=time_limit, gap=0.0, threads=1)
+            entry = {"label": label, "objective": result.objective, "bound": result.bound,
+                     "gap": result.gap, "status": result.status, "seconds": result.seconds,
+                     "chosen": result.chosen.tolist(), "time_limit": time_limit,
+                     "trace": [list(row) for row in result.trace],
+                     "when": time.strftime("%Y-%m-%d"), "threads": 1}
+            self.entries[key] = entry
+            write_text(self.path, json.dumps(self.entries, indent=1))
+        return entry
+
+
+def run_heuristics(problem: Problem, seeds: int) -> dict[str, dict]:
+    """Every heuristic with default options on seeds 0..seeds−1 (greedy: one run)."""
+    rows = {}
+    for name in HEURISTICS:
+        runs = [solve(problem, name, seed=seed) for seed in range(1 if name == "greedy"
+                                                                  else seeds)]
+        for run in runs:
+            assert problem.is_feasible(run.chosen), (name, run.message)
+        values = np.array([r.objective for r in runs])
+        rows[name] = {"values": values, "seconds": np.array([r.seconds for r in runs]),
+                      "trace": runs[0].trace, "moves": [r.info.get("moves") for r in runs]}
+    return rows
+
+
+def fmt_values(values: np.ndarray) -> str:
+    if values.size == 1 or values.min() == values.max():
+        return f"{values[0]:.0f}"
+    return f"{values.mean():.1f} [{values.min():.0f}–{values.max():.0f}]"
+
+
+def environment_table(environment: str, bip: dict, rows: dict[str, dict]) -> list[str]:
+    optimum = bip["objective"]
+    proven = bip["status"] == "optimal"
+    paper = PAPER[environment]
+    paper_ip = paper["bip"][0]
+    lines = [
+        f"### {environment} (dissertation: {PAPER_NAMES[environment]})",
+        "",
+        "| solver | objective: mean [min–max] | worst / BIP | mean s | dissertation objective |"
+        " dissertation / IP | dissertation s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    if proven:
+        gap_note = ""
+    else:
+        gap = (bip["bound"] - optimum) / optimum
+        gap_note = (f" (time limit: not proven, bound {bip['bound']:.0f}, gap {gap:.1%}; "
+                    "ratios below are to this incumbent)")
+        lines[2] = lines[2].replace("worst / BIP", "worst / BIP incumbent")
+    threads = bip.get("threads", 1)
+    lines.append(f"| bip (HiGHS, gap 0, {threads} thread{'s' if threads > 1 else ''}) | "
+                 f"{optimum:.0f}{gap_note} | 100% | {bip['seconds']:.1f} | {paper_ip} | 100% | "
+                 f"{paper['bip'][1]:g} |")
+    for name in HEURISTICS:
+        row = rows[name]
+        worst = row["values"].min() / optimum
+        verdict = ""
+        if name in TOLERANCE:
+            verdict = " ✓" if worst >= 1 - TOLERANCE[name] else " ✗"
+        theirs = paper.get(name)
+        paper_cells = (f"{theirs[0]} | {theirs[0] / paper_ip:.1%} | {theirs[1]:g}" if theirs
+                       else "— | — | —")
+        lines.append(f"| {name} | {fmt_values(row['values'])} | {worst:.2%}{verdict} | "
+                     f"{row['seconds'].mean():.3f} | {paper_cells} |")
+    return lines
+
+
+def square_table(bips: dict[int, dict], rows: dict[int, dict[str, dict]]) -> list[str]:
+    lines = [
+        "| m | bip | bip s | " + " | ".join(HEURISTICS) + " |",
+        "|---|---|---|" + "---|" * len(HEURISTICS),
+    ]
+    for m in sorted(bips):
+        bip = bips[m]
+        cells = []
+        for name in HEURISTICS:
+            values = rows[m][name]["values"]
+            cells.append(f"{fmt_values(values)} ({values.min() / bip['objective']:.1%})")
+        star = "" if bip["status"] == "optimal" else "*"
+        lines.append(f"| {m} | {bip['objective']:.0f}{star} | {bip['seconds']:.1f} | "
+                     + " | ".join(cells) + " |")
+    return lines
+
+
+def convergence_plot(path: Path, panels: dict[str, tuple[dict, dict]]) -> None:
+    """Objective vs seconds (log scale), one line per solver (seed 0), per environment."""
+    figure, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 4.6))
+    axes = np.atleast_1d(axes)
+    colours = dict(zip(["bip", *HEURISTICS], plt.rcParams["axes.prop_cycle"].by_key()["color"],
+                       strict=False))
+    for axis, (environment, (bip, rows)) in zip(axes, panels.items(), strict=True):
+        series = {name: (rows[name]["trace"], rows[name]["seconds"][0]) for name in HEURISTICS}
+        if bip.get("trace"):
+            series = {"bip": ([tuple(r) for r in bip["trace"]], bip["seconds"]), **series}
+        for name, (trace, total) in series.items():
+            points = [(max(s, 1e-5), v) for s, v, *_ in trace if v is not None]
+            if not points:
+                continue
+            seconds, values = zip(*points, strict=True)
+            # The line runs on to the end of the solve (its total wall time).
+            axis.step([*seconds, max(total, seconds[-1])], [*values, values[-1]], where="post",
+                      label=name, color=colours[name], marker="." if len(points) < 30 else None)
+        if not bip.get("trace"):  # cached without a trace: where the proof finished
+            axis.plot([bip["seconds"]], [bip["objective"]], marker="*", markersize=12,
+                      linestyle="none", color=colours["bip"],
+                      label=f"bip ({bip['status']} after {bip['seconds']:.0f} s)")
+        axis.axhline(bip["objective"], color="grey", linestyle="--", linewidth=0.8,
+                     label=f"BIP {'optimum' if bip['status'] == 'optimal' else 'incumbent'} "
+                           f"{bip['objective']:.0f}")
+        axis.set_xscale("log")
+        axis.set_xlabel("seconds")
+        axis.set_ylabel("objective (samples seen k = 2 times)")
+        axis.set_title(f"{environment}, 8 cameras, k = 2")
+        top = bip["objective"]
+        axis.set_ylim(top * 0.6, top * 1.03)
+        axis.legend(fontsize=8, loc="lower right")
+        axis.grid(alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5, help="seeds per randomized solver")
+    parser.add_argument("--bip-time-limit", type=float, default=7200.0)
+    parser.add_argument("--rerun-bip", action="store_true", help="ignore the BIP cache")
+    parser.add_argument("--no-square", action="store_true", help="skip the 2–8 camera sweep")
+    args = parser.parse_args()
+    _coverage.warm_up()
+    cache = BipCache(RESULTS / "table_4_1_bip.json", args.rerun_bip)
+
+    lines = [
+        "# Table 4.1 re-run: approximate solvers vs the exact BIP",
+        "",
+        "Generated by `python benchmarks/table_4_1.py` "
+        f"({time.strftime('%Y-%m-%d')}, {platform.machine()}, Python "
+        f"{platform.python_version()}). FIX, 8 cameras, k = 2, one camera per mount location,"
+        " as in §4.3.2. Randomized solvers: default options, seeds 0–"
+        f"{args.seeds - 1}; seconds are wall time per solve (numba kernels compiled "
+        "beforehand). BIP: HiGHS with gap 0 on one thread, cached in "
+        "`results/table_4_1_bip.json` (keyed by a digest of the problem).",
+        "",
+        "**Our environments are not the dissertation's.** `complex1`/`complex2` are "
+        "re-creations of Fig. 4.2 (obstacles, a secured area sampled 4× denser) with our "
+        "visibility model and discretization, so objectives are not comparable in absolute "
+        "terms — compare the ratios to the optimum (\"worst / BIP\" is the worst seed). "
+        "The dissertation's times are 2008 MATLAB/C on a 2.8 GHz Core 2 Duo.",
+        "",
+    ]
+    panels = {}
+    for environment in ("complex1", "complex2"):
+        problem = make_problem(environment, 8, 2)
+        print(f"{environment}: {problem}", flush=True)
+        bip = cache.get(problem, f"{environment} m=8 k=2", args.bip_time_limit)
+        rows = run_heuristics(problem, args.seeds)
+        panels[environment] = (bip, rows)
+        table = environment_table(environment, bip, rows)
+        print("\n".join(table), flush=True)
+        lines += [*table, "", f"Problem: {problem.n_targets} target samples × "
+                  f"{problem.n_candidates} candidates, {problem.matrix.nnz} non-zeros.", ""]
+
+    lines += ["### Greedy against the optimum for k = 1 (guarantee: ≥ 1 − 1/e = 63.2 %)", "",
+              "| environment | greedy | BIP optimum | greedy / optimum | greedy's bound |",
+              "|---|---|---|---|---|"]
+    for environment in ("complex1", "complex2", "square"):
+        problem = make_problem(environment, 8, 1)
+        bip = cache.get(problem, f"{environment} m=8 k=1", args.bip_time_limit)
+        greedy = solve(problem, "greedy")
+        bound = "—" if greedy.bound is None else f"{greedy.bound:.0f}"
+        lines.append(f"| {environment} | {greedy.objective:.0f} | {bip['objective']:.0f} | "
+                     f"{greedy.objective / bip['objective']:.1%} | {bound} |")
+    lines += ["", "The bound is 2 × objective here (one camera per location makes the "
+              "constraint a matroid, where greedy guarantees 1/2); without location groups "
+              "it is objective / (1 − 1/e).", ""]
+
+    if not args.no_square:
+        bips, rows_by_m = {}, {}
+        for m in range(2, 9):
+            problem = make_problem("square", m, 2)
+            bips[m] = cache.get(problem, f"square m={m} k=2", args.bip_time_limit)
+            rows_by_m[m] = run_heuristics(problem, args.seeds)
+            print(f"square m={m}: bip {bips[m]['objective']}", {
+                name: fmt_values(rows_by_m[m][name]["values"]) for name in HEURISTICS},
+                flush=True)
+        lines += ["### square, 2–8 cameras (§4.3.1, Fig. 4.1c–f)", "",
+                  "Objective (mean [min–max] over seeds) and worst seed / BIP optimum.", "",
+                  *square_table(bips, rows_by_m), ""]
+    lines += [
+        "### Notes", "",
+        "- **greedy** is Algorithm 2 with the k-split gain Σ ρ_j min(c_j, k): for k = 2 it "
+        "prefers cameras that see many samples not yet seen twice, whether or not another "
+        "camera already sees them, so it spreads cameras out and can end with few samples seen "
+        "twice — the weakness §4.2.1 describes (\"no local optimum can be calculated\" "
+        "for the first k − 1 cameras). For k = 1 it is the classic max-coverage greedy.",
+        "- **swap** (Algorithm 3) from a random start can stop at objective 0 for k = 2 with few"
+        " cameras: when no sample is seen twice, no single exchange makes one seen twice, so "
+        "there is no improving move (a plateau, not a bug). `start=\"greedy\"` or "
+        "`restarts=` avoid it; metropolis/annealing cross such plateaus by accepting equal "
+        "and worse moves.",
+        "- **metropolis** and **annealing** end with a best-improvement exchange descent "
+        "(`polish=True`, default) from the best placement they sampled.", ""]
+
+    plot = RESULTS / "table_4_1_convergence.png"
+    convergence_plot(plot, panels)
+    lines += ["### Convergence", "",
+              f"![objective vs seconds]({plot.name})", "",
+              "Best objective so far against wall time (log scale), seed 0 of every solver; "
+              "the BIP line is HiGHS's incumbent when its run recorded a trace.", ""]
+    text = "\n".join(lines)
+    write_text(RESULTS / "table_4_1.md", text)
+    print(f"wrote {RESULTS / 'table_4_1.md'} and {plot}")
+
+
+if __name__ == "__main__":
+    main()
