@@ -189,21 +189,11 @@ def _solve(problem, solver: str, time_limit: float | None, seed: int, bound: str
     from camplan.solvers import solve
 
     try:
-        result = solve(problem, solver, time_limit=time_limit, seed=seed)
+        return solve(problem, solver, time_limit=time_limit, seed=seed, bound=bound)
     except UnreachableSamplesError as error:
         _fail(f"{error} (or pass --drop-unreachable)", code=1)
     except ValueError as error:  # a solver that does not handle this problem
         _fail(f"--solver: {error}")
-    if bound is not None:
-        _check_solver(bound)
-        extra = solve(problem, bound, time_limit=time_limit, seed=seed).bound
-        better = (extra is not None and (result.bound is None or (
-            extra < result.bound if problem.sense == "fix" else extra > result.bound)))
-        if better:
-            result.bound = extra
-            if result.objective is not None:
-                result.gap = abs(extra - result.objective) / max(abs(result.objective), 1e-12)
-    return result
 
 
 def _eta(study, placement, samples: int, seed: int, k: int | None):

@@ -87,11 +87,21 @@ def get_solver(name: str) -> type[Solver]:
 
 
 def solve(problem: Problem, solver: str = "bip", time_limit: float | None = None, seed: int = 0,
-          **options: Any) -> SolveResult:
+          bound: str | None = None, **options: Any) -> SolveResult:
     """Solve ``problem`` with the solver registered as ``solver``.
 
     ``options`` configure the solver (see each solver class, e.g. `bip.Bip`); ``time_limit`` in
-    seconds covers the whole call; ``seed`` makes randomized solvers reproducible.
+    seconds covers the solve (the bound below has its own); ``seed`` makes randomized solvers
+    reproducible. ``bound`` ("lp" or "sdp") also computes that relaxation's bound and gives the
+    result the tighter of it and its own (`camplan.solvers.bounds.attach_bound`), so a
+    heuristic's answer carries a proven gap.
     """
     _discover()
-    return get_solver(solver)(**options).solve(problem, time_limit=time_limit, seed=seed)
+    result = get_solver(solver)(**options).solve(problem, time_limit=time_limit, seed=seed)
+    if bound is not None:
+        from camplan.solvers.bounds import METHODS, attach_bound
+
+        if bound not in METHODS:
+            raise ValueError(f"bound must be one of {', '.join(METHODS)}, not {bound!r}")
+        attach_bound(result, problem, bound, time_limit=time_limit)
+    return result
