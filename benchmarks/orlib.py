@@ -17,6 +17,7 @@ DIR defaults to ``../shared/orlib`` beside the repository.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -89,6 +90,11 @@ def camplan_solve(path: Path, solver: str, time_limit: float) -> tuple[float, fl
     result = solve(read_orlib_scp(path), solver=solver, time_limit=time_limit)
     seconds = time.perf_counter() - start
     return result.objective, seconds, result.status
+
+
+def shown(directory: Path) -> str:
+    """The directory relative to the repository when it can be, e.g. ``../shared/orlib``."""
+    return os.path.relpath(directory.resolve(), ROOT)
 
 
 def scipy_version() -> str:
@@ -172,7 +178,7 @@ def main() -> None:
                f"instance; its time is at most {worst_ratio:.2f}× the bare scipy call "
                f"({'within' if worst_ratio <= 1.5 else 'NOT within'} the 1.5× target).")
     body = "\n\n".join([
-        f"Instances: every `scp*.txt` in `{args.directory}` (Beasley's OR-Library set "
+        f"Instances: every `scp*.txt` in `{shown(args.directory)}` (Beasley's OR-Library set "
         "covering), read by `camplan.io.read_orlib_scp` as weighted MIN problems (k = 1, "
         "column costs). Known optima are the published ones (`KNOWN_OPTIMA` in the script).",
         "Timing: wall seconds of `camplan.solve(read_orlib_scp(path), solver)` — reading the "

@@ -9,7 +9,9 @@ sample weight), the proven bound and the seconds of
   ``annealing`` (given a fifth of the time limit), which is also HiGHS's cutoff,
 - ``lp``: the LP relaxation's bound and its rounded, repaired placement,
 
-next to the dissertation's lp_solve and greedy figures. Writes ``results/table_3_2.md``.
+next to the dissertation's lp_solve and greedy figures; then the same on a coarser 2.5 m target
+grid (where branch and bound does finish), with the levers and with HiGHS restarts off as
+well. Writes ``results/table_3_2.md``.
 
     python benchmarks/table_3_2.py [--time-limit 60]
 """
@@ -18,19 +20,56 @@ from __future__ import annotations
 
 import argparse
 
+import yaml
 from _report import ENVIRONMENTS, markdown_table, write_result
 
 import camplan
 from camplan.solvers import registered, solve
+from camplan.study import Study, parse_study
 
 #: Dissertation Table 3.2 (lp_solve; greedy), m → (fraction, seconds, greedy fraction).
 DISSERTATION = {11: (0.99, 1.20, 0.98), 10: (0.98, 46.36, 0.98), 9: (0.97, 113.01, 0.97),
                 8: (0.96, 382.72, 0.94)}
 
 
+def coarse_room10(spacing: float) -> Study:
+    """room10 with the target grid spacing changed (everything else as in the file)."""
+    path = ENVIRONMENTS / "room10.yaml"
+    document = yaml.safe_load(path.read_text())
+    document["targets"]["sampling"]["spacing"] = spacing
+    spec = parse_study(yaml.safe_dump(document), str(path))
+    return Study.from_spec(spec, ENVIRONMENTS, name=f"room10 ({spacing:g} m grid)")
+
+
+def coarse_section(spacing: float, time_limit: float) -> str:
+    base = coarse_room10(spacing).problem()
+    total = float(base.weights.sum())
+    rows = []
+    for m in (11, 10, 9, 8):
+        problem = base.replace(cameras=m)
+        runs = [solve(problem, "bip", time_limit=time_limit, reduce=False),
+                solve(problem, "bip", time_limit=time_limit, warm_start="annealing"),
+                solve(problem, "bip", time_limit=time_limit, warm_start="annealing",
+                      highs_options={"mip_allow_restart": False})]
+        row = [m, f"{runs[0].objective / total:.4f}"]
+        for run in runs:
+            row += [f"{run.seconds:.2f} ({run.status})", run.info["nodes"]]
+        rows.append(row)
+        print(" | ".join(str(v) for v in row), flush=True)
+    header = ["m", "fraction (optimum)", "bip before s", "nodes", "bip with levers s", "nodes",
+              "levers + mip_allow_restart=False s", "nodes"]
+    return "\n\n".join([
+        f"### The same on a {spacing:g} m target grid\n\n{base.n_targets} samples "
+        f"({base.collapsed()[0].n_targets} distinct rows), same candidates, same limit.",
+        markdown_table(header, rows),
+    ])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument("--coarse", type=float, default=2.5,
+                        help="target spacing of the second table (0: skip it)")
     args = parser.parse_args()
 
     study = camplan.load_study(ENVIRONMENTS / "room10.yaml")
@@ -82,6 +121,7 @@ def main() -> None:
         "k-coverage is then weak — it spreads the 8–11 cameras fractionally over 20+ "
         "locations so that every sample is seen exactly twice — leaving a 10–15 % gap that "
         "branch and bound closes only slowly.",
+        coarse_section(args.coarse, args.time_limit) if args.coarse else "",
     ])
     write_result("table_3_2.md", "Table 3.2 — room10 FIX_CAM, k = 2", body, __file__)
 

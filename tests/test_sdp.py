@@ -274,6 +274,18 @@ def test_size_options_order_the_bounds():
     assert values["all", "all"] >= brute_force(problem).value - 1e-7
 
 
+def test_auto_lift_uses_the_full_lift_for_small_models_and_cameras_beyond():
+    small = lifted_size(instance("fix-k2-groups"))
+    assert small.options.startswith("lift='all' (auto)")
+    assert small.order == 1 + lifted_size(instance("fix-k2-groups"), lift="all").lifted_columns
+    rng = np.random.default_rng(4)
+    large = Problem.from_coverage(random_coverage(rng, 300, 30, 0.2), "fix", k=2, cameras=4)
+    size = lifted_size(large)
+    assert size.options.startswith("lift='cameras' (auto)")
+    assert size.order == 1 + 30
+    assert sdp_module.AUTO_FULL_ORDER < lifted_size(large, lift="all").order
+
+
 def test_lifted_size_is_reported_before_solving_and_estimates_the_model():
     problem = instance("fix-k2-groups")
     estimate = lifted_size(problem)

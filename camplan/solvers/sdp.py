@@ -19,51 +19,70 @@ candidates) are substituted before lifting. The connectivity family (flows with 
 is not supported.
 
 Size control (each choice only removes constraints or moves variables out of the PSD block, so
-the bound can only get weaker — never invalid — and stays at least as tight as the LP bound):
+the bound can only get weaker — never invalid — and stays at least as tight as the LP bound,
+whose constraints are always kept):
 
 ``products="related"`` (default)
-    A constraint is multiplied only by the lifted variables that appear in it or share a target
-    (a coverage row) with a variable that appears in it. Products of a constraint with
-    variables it has nothing in common with are left out; on the Table 4.2 instances this
-    changes the bound by less than the solver tolerance (see ``results/table_4_2.md``).
+    Lift only the products that occur: each constraint times the variables that appear in it
+    and, for constraints without target indicators (camera limit, budget, location and
+    exactly-one groups), the indicators x_j of the targets their cameras see (that share a
+    coverage row with them) — "at most one camera of this group serves target j",
+    "Σ_i y_ij ≤ m x_j". On the Table 4.2 instances this gives the bound of the full operator
+    (56 variables: 8 = 8 with either, the optimum) at a fraction of its size.
+``products="own"``
+    Each constraint times its own variables only: the smallest model, clearly weaker
+    (``results/table_4_2.md``).
 ``products="all"``
-    Every constraint times every lifted variable: the full N+ operator.
-``lift="all"`` (default)
+    Every constraint times every variable: the full N+ operator.
+``lift="auto"`` (default)
+    ``"all"`` while the PSD order 1 + columns is at most `AUTO_FULL_ORDER` (150), else
+    ``"cameras"``: SCS's iterations slow down sharply with the order, while the bound moves
+    little (268-variable instance: full lift 161.6 in 1–2 minutes, cameras 161.9 in seconds;
+    LP 170.9, optimum 157).
+``lift="all"``
     Y is indexed by every column (cameras, coverage indicators x, pair variables).
 ``lift="cameras"``
-    Y is indexed by the camera columns b only; x and the products x_j b_l become ordinary
-    variables in [0, 1] with their McCormick inequalities. The PSD order drops from
-    1 + N + M' to 1 + N (M' targets usually outnumber N candidates), the bound is weaker.
+    Y is indexed by the camera columns b only; the other columns and their products with the
+    multipliers (x_j b_l, ...) become ordinary variables in [0, 1] with their McCormick
+    inequalities. The PSD order drops from 1 + N + M' to 1 + N (the M' target rows usually
+    outnumber the N candidates).
 
-The lifted size (PSD order, variables, rows, non-zeros, estimated memory) is computed before
-anything large is allocated and reported in ``result.info``; when the estimate exceeds
-``memory_limit`` (bytes; default 8 GB, sane for a 24 GB machine) the solver raises
-`SdpTooLargeError` naming the options that would shrink the model, instead of exhausting
-memory. `lifted_size` reports the size without solving.
+The lifted size (PSD order, rows, non-zeros, estimated peak memory) is computed before
+anything proportional to it is allocated and reported in ``result.info`` (``lifted_*``);
+when the estimate exceeds ``memory_limit`` (bytes; default 8 GB, sane for a 24 GB machine)
+the solver raises `SdpTooLargeError` naming the options that would shrink the model, instead
+of exhausting memory. `lifted_size` reports the size without building anything. With a
+``time_limit`` too short to even set the model up (estimated from its size), the greedy
+placement is returned without a bound.
 
-Backends, through cvxpy: SCS (default; first order, scales to the largest models) or Clarabel
-(``backend="clarabel"``; interior point, accurate, for small and medium models).
+Backends, through cvxpy: SCS (default; first order, memory linear in the model) or Clarabel
+(``backend="clarabel"``; interior point, accurate; its dense PSD block grows with the fourth
+power of the order, so the memory check refuses it beyond an order of about 160, and it is
+slow well before).
 
 Valid bound at any accuracy: the reported bound is not the backend's primal objective (an
 approximate SCS solution may lie on either side of the true SDP value) but a *safe dual bound*:
 with the backend's multipliers λ ≥ 0 (inequalities; negative entries clipped) and μ
 (equalities), weak duality gives, for every feasible (Y, u),
 
-    c·z ≥ −λ·h − μ·e + T · min(0, λ_min(S)) + Σ_k min(0, s_k)   (minimization form)
+    c·v ≥ −λ·h − μ·e + T · min(0, λ_min(S)) + Σ_k min(0, s_k)   (minimization form)
 
-where S = C + G_Yᵀλ + E_Yᵀμ (symmetrized) is the dual slack matrix, T = 1 + |L| ≥ tr(Y)
-(y_ii = y_0i ≤ 1), and s the reduced costs of the variables u ∈ [0, 1] outside Y. The
-correction terms are the price of the multipliers' infeasibility: zero for an exact dual
-solution, small for a converged one, and the bound stays valid for *any* multipliers — also
-after a time limit or an inaccurate solve. A relative margin of 1e-9 covers floating-point
-rounding in the evaluation. The reported ``bound`` is this safe bound (rounded to the
-objective's integer lattice when it has one); ``info`` keeps ``sdp_value`` (backend primal
-objective), ``safe_bound`` and ``dual_correction``.
+where S = C + G_Yᵀλ + E_Yᵀμ (symmetrized) is the dual slack matrix, T ≥ tr(Y) = 1 + Σ y_0i
+(1 + the LP relaxation's maximum of Σ z_L, one small HiGHS LP), and s the reduced costs of
+the variables u ∈ [0, 1] outside Y. The PSD correction is the price of the multipliers' dual
+infeasibility: zero for an exact dual solution, small for a converged one; the bound stays
+valid for *any* multipliers — after a time limit, an iteration cap or an inaccurate solve too.
+A relative margin of 1e-9 covers floating-point rounding in the evaluation. ``result.bound``
+is this safe bound (rounded to the objective's integer lattice when it has one); ``info``
+keeps ``safe_bound`` (not rounded), ``sdp_value`` (the backend's primal objective) and
+``psd_correction``.
 
 Placement: y_0i of the cameras are rounded and repaired as in ``lp``
-(`camplan.solvers._repair.best_rounding`), and ``rounds`` seeded randomized roundings draw
-b ~ N(y_0, Y_bb − y_0 y_0ᵀ) (the moment matrix's mean and covariance), each repaired the same
-way; the best feasible placement is kept.
+(`camplan.solvers._repair.best_rounding`: rounding by decreasing value, greedy repair and
+improvement), and ``rounds`` seeded randomized roundings draw b ~ N(y_0, Y_bb − y_0 y_0ᵀ) (the
+moment matrix's mean and covariance), each repaired the same way; the best feasible placement
+is kept (``info["rounding"]`` says which). The status is "optimal" when the placement meets
+the bound, "time_limit" after a time limit, "feasible" otherwise.
 """
 
 from __future__ import annotations
@@ -87,35 +106,52 @@ from camplan.solvers.base import (
 )
 
 __all__ = [
+    "AUTO_FULL_ORDER",
+    "BACKENDS",
     "DEFAULT_MEMORY_LIMIT",
+    "LIFTS",
+    "PRODUCTS",
     "LiftedModel",
     "LiftedSize",
     "Sdp",
+    "SdpSolution",
     "SdpTooLargeError",
     "lift",
     "lifted_size",
+    "safe_bound",
+    "sdp_bound",
+    "solve_lifted",
 ]
 
 #: Default ``memory_limit`` in bytes: 8 GB, a third of a 24 GB machine.
 DEFAULT_MEMORY_LIMIT = 8 * 10**9
 
-#: ``lift`` options: every column in Y, or only the cameras.
-LIFTS = ("all", "cameras")
+#: ``lift`` options: every column in Y, only the cameras, or "auto": "all" while the PSD order
+#: 1 + columns stays at most `AUTO_FULL_ORDER`, "cameras" beyond.
+LIFTS = ("auto", "all", "cameras")
+AUTO_FULL_ORDER = 150
 #: ``products`` options, from the smallest model to the full N+ operator.
 PRODUCTS = ("own", "related", "all")
-
-#: Estimated peak bytes per non-zero of the lifted constraint matrix (cvxpy's canonical copies
-#: plus the backend's copy and its factorization), and per entry of the PSD matrix; measured on
-#: the Table 4.2 benchmark with SCS and Clarabel and rounded up (see ``results/table_4_2.md``).
-BYTES_PER_NONZERO = 600
-BYTES_PER_MATRIX_ENTRY = 400
-
-
 #: Backends (through cvxpy).
 BACKENDS = ("scs", "clarabel")
-#: Seconds per non-zero to build and compile the lifted model (measured, rounded up): with a
-#: time limit too short for that, the solver returns the greedy placement without a bound.
-_SECONDS_PER_NONZERO = 2e-6
+
+#: Estimated peak bytes per non-zero of the lifted constraint matrix (cvxpy's canonical copies,
+#: the backend's copy and its sparse factorization) and per entry of the order × order PSD
+#: matrix; peak RSS measured with SCS 3.3 (750–1600 B per non-zero, more for larger models
+#: through fill-in) and Clarabel 0.11, rounded up.
+BYTES_PER_NONZERO = {"scs": 1100, "clarabel": 1500}
+BYTES_PER_MATRIX_ENTRY = 1000
+#: Clarabel: bytes per entry of its dense (triangle × triangle) PSD block, factor included.
+CLARABEL_BYTES_PER_BLOCK_ENTRY = 48
+
+_SUPPORTED = Problem.FEATURES - {"connectivity"}
+
+
+def _setup_seconds(nonzeros: int) -> float:
+    """Rough seconds to build, compile and factorize a lifted model before the backend's first
+    iteration (its own time limit only starts then): measured 1–2 s at 2.7e5 non-zeros and
+    100–360 s at 2–2.5e6 on 2 busy cores (sparse fill-in grows faster than the model)."""
+    return 0.1 + 2.0 * (nonzeros / 2.7e5) ** 2.2
 
 
 def _psd_bytes(order: int, backend: str) -> int:
@@ -124,10 +160,9 @@ def _psd_bytes(order: int, backend: str) -> int:
     order (order + 1) / 2 entries of the triangle."""
     if backend == "clarabel":
         triangle = order * (order + 1) // 2
-        return 16 * triangle * triangle + BYTES_PER_MATRIX_ENTRY * order * order
+        return (CLARABEL_BYTES_PER_BLOCK_ENTRY * triangle * triangle
+                + BYTES_PER_MATRIX_ENTRY * order * order)
     return BYTES_PER_MATRIX_ENTRY * order * order
-
-_SUPPORTED = Problem.FEATURES - {"connectivity"}
 
 
 class SdpTooLargeError(UnsupportedProblemError):
@@ -143,10 +178,12 @@ class LiftedSize:
     """Size of the lifted model, known before it is built.
 
     ``order``: the PSD matrix Y is order × order (1 + lifted columns); ``lifted_columns`` and
-    ``linear_columns`` (columns outside Y); ``products``: pairs (constraint, multiplier);
-    ``rows``: linear constraints (upper estimate: McCormick rows counted per product entry);
-    ``nonzeros``: of the linear constraint matrix (upper estimate); ``estimated_bytes``: peak
-    memory of building and solving; ``options``: the size options used.
+    ``linear_columns`` (variables outside Y: unlifted columns and their products);
+    ``products``: pairs (constraint, multiplier); ``rows``: linear constraints;
+    ``nonzeros``: of the linear constraint matrix (before merging duplicate entries, so
+    slightly above the built model's; with ``products="all"`` the pair counts are upper
+    estimates too); ``estimated_bytes``: peak memory of building and solving with the
+    backend; ``options``: the size options used (an "auto" lift shows what it chose).
     """
 
     order: int
@@ -273,9 +310,10 @@ def _multipliers(shape: _Shape, rows: sp.csr_matrix, products: str) -> sp.coo_ma
         # indicators x_j of the samples their cameras see (that share a coverage row with them).
         coverage = _support(shape.coverage)
         target = sp.diags(shape.is_target.astype(float))
-        seen = (support @ (coverage.T @ coverage) @ target).tocsr()
         has_target = np.asarray((support @ target).sum(axis=1)).ravel() > 0
-        seen = sp.diags((~has_target).astype(float)) @ seen
+        plain = sp.diags((~has_target).astype(float)) @ support
+        # (rows × coverage rows they touch) @ (coverage rows × their target columns)
+        seen = (plain @ coverage.T) @ (coverage @ target)
         support = support + seen
     multipliers = sp.coo_matrix(support)
     multipliers.sum_duplicates()
@@ -310,11 +348,19 @@ def _check_options(lift_mode: str, products: str) -> None:
                          f"got {products!r}")
 
 
+def _resolve_lift(shape: _Shape, lift_mode: str) -> str:
+    if lift_mode == "auto":
+        return "all" if 1 + shape.n <= AUTO_FULL_ORDER else "cameras"
+    return lift_mode
+
+
 def _plan(shape: _Shape, lift_mode: str, products: str,
           backend: str = "scs") -> tuple[np.ndarray, Any, Any, LiftedSize]:
     """Which columns go into Y, the multipliers of every row, and the size — counted before
     anything proportional to the lifted model is allocated."""
     n = shape.n
+    requested = lift_mode
+    lift_mode = _resolve_lift(shape, lift_mode)
     in_y = np.ones(n, bool) if lift_mode == "all" else shape.names == "b"
     s_g = np.diff(shape.G.indptr)
     s_e = np.diff(shape.E.indptr)
@@ -328,25 +374,33 @@ def _plan(shape: _Shape, lift_mode: str, products: str,
         entries_g, entries_e = int(s_g[mult_g.row].sum()), int(s_e[mult_e.row].sum())
     lifted = int(in_y.sum())
     order = 1 + lifted
-    # Distinct products z_i z_l (i ≠ l): at most one per expanded entry and per pair.
-    product_bound = min(entries_g + entries_e, n * (n - 1) // 2)
     linear = n - lifted
-    outside = product_bound if lift_mode != "all" else 0
+    if products == "all":  # distinct products z_i z_l (i ≠ l): at most every pair
+        product_bound = min(entries_g + entries_e, n * (n - 1) // 2)
+        outside = 0 if lift_mode == "all" else min(
+            product_bound, n * (n - 1) // 2 - lifted * (lifted - 1) // 2)
+    else:  # exactly: the pattern of (row supports)ᵀ × multipliers, symmetrized
+        pattern = (_support(shape.G).T @ sp.csr_matrix(mult_g)
+                   + _support(shape.E).T @ sp.csr_matrix(mult_e))
+        pattern = sp.triu(pattern + pattern.T, k=1).tocoo()
+        product_bound = int(pattern.nnz)
+        outside = int(np.count_nonzero(~(in_y[pattern.row] & in_y[pattern.col])))
     # Rows: originals, ×z_l and ×(1 − z_l) per ≤ pair, ×z_l per = pair, 4 McCormick per
     # product, y_00 = 1 and y_ii = y_0i.
     rows = (shape.G.shape[0] + shape.E.shape[0] + 2 * pairs_g + pairs_e + 4 * product_bound
             + lifted + 1)
     nonzeros = (shape.G.nnz + shape.E.nnz + 3 * entries_g + 2 * pairs_g + entries_e + pairs_e
                 + 8 * product_bound + 2 * lifted + 1)
-    estimated = BYTES_PER_NONZERO * nonzeros + _psd_bytes(order, backend)
+    estimated = BYTES_PER_NONZERO[backend] * nonzeros + _psd_bytes(order, backend)
     size = LiftedSize(order=order, lifted_columns=lifted,
                       linear_columns=linear + outside, products=pairs_g + pairs_e,
                       rows=rows, nonzeros=nonzeros, estimated_bytes=int(estimated),
-                      options=f"lift={lift_mode!r}, products={products!r}, backend={backend!r}")
+                      options=(f"lift={lift_mode!r}{' (auto)' if requested == 'auto' else ''}, "
+                               f"products={products!r}, backend={backend!r}"))
     return in_y, mult_g, mult_e, size
 
 
-def lifted_size(problem: Problem, lift: str = "all", products: str = "related",
+def lifted_size(problem: Problem, lift: str = "auto", products: str = "related",
                 backend: str = "scs", collapse: bool = True) -> LiftedSize:
     """The size of the lifted model of ``problem``, computed without building it (upper
     estimates of rows and non-zeros; `lift` reports the exact counts)."""
@@ -369,6 +423,8 @@ def _too_large_message(size: LiftedSize, limit: float, lift_mode: str, products:
     if lift_mode == "all":
         hints.append("lift='cameras' (only the camera variables in the PSD matrix: order "
                      "1 + candidates)")
+    elif products == "own":
+        hints.append("lift='cameras' with fewer candidates")
     hints.append("fewer target rows or candidates (Problem.select_targets, a coarser grid)")
     hints.append(f"a larger memory_limit (now {limit / 1e9:g} GB) if the machine has the memory")
     return (f"sdp: the lifted model needs about {size.estimated_bytes / 1e9:.1f} GB, more than "
@@ -376,7 +432,7 @@ def _too_large_message(size: LiftedSize, limit: float, lift_mode: str, products:
             + "; or ".join(hints) + ". The LP bound (solver 'lp') needs far less.")
 
 
-def lift(problem: Problem, lift: str = "all", products: str = "related",
+def lift(problem: Problem, lift: str = "auto", products: str = "related",
          memory_limit: float | None = DEFAULT_MEMORY_LIMIT, backend: str = "scs",
          collapse: bool = True) -> LiftedModel:
     """Build the lifted SDP of ``problem`` (see the module docstring); raises
@@ -392,8 +448,8 @@ def _build(shape: _Shape, lift_mode: str, products: str, memory_limit: float | N
            backend: str = "scs", plan: tuple | None = None) -> LiftedModel:
     in_y, mult_g, mult_e, size = plan or _plan(shape, lift_mode, products, backend)
     if memory_limit is not None and size.estimated_bytes > memory_limit:
-        raise SdpTooLargeError(
-            _too_large_message(size, memory_limit, lift_mode, products, backend), size)
+        raise SdpTooLargeError(_too_large_message(
+            size, memory_limit, _resolve_lift(shape, lift_mode), products, backend), size)
     if mult_g is None:
         mult_g = _all_multipliers(shape.G.shape[0], shape.n)
         mult_e = _all_multipliers(shape.E.shape[0], shape.n)
@@ -542,8 +598,9 @@ class SdpSolution:
     ``Y`` (order × order) and ``u`` (None when the backend returned no point); ``bound``: the
     safe bound in the BIP's own sense (FIX: upper, MIN: lower; None without multipliers);
     ``value``: the backend's primal objective in the BIP's sense; ``psd_correction``: the
-    T · min(0, λ_min(S)) term of the safe bound (≤ 0; its size says how far the multipliers
-    were from dual feasibility); ``status``: cvxpy's status; ``seconds``: compile + solve.
+    PSD term of the safe bound (≤ 0; its size says how far the multipliers were from dual
+    feasibility); ``status``: cvxpy's status; ``seconds``: compile + solve; ``multipliers``:
+    (λ, μ) as the backend returned them (for `safe_bound`).
     """
 
     Y: np.ndarray | None
@@ -553,14 +610,34 @@ class SdpSolution:
     psd_correction: float | None
     status: str
     seconds: float
+    multipliers: tuple[np.ndarray, np.ndarray] | None = None
+
+
+def _psd_correction(slack: np.ndarray, trace_bound: float) -> float:
+    """A lower bound (≤ 0) on min ⟨S, Y⟩ over Y ⪰ 0 with tr(Y) ≤ T and diagonal ≤ 1.
+
+    With S = Σ_k λ_k v_k v_kᵀ, ⟨S, Y⟩ ≥ Σ_{λ_k<0} λ_k q_k where q_k = v_kᵀ Y v_k ≥ 0,
+    Σ q_k ≤ tr(Y) ≤ T and q_k ≤ (Σ_i |v_ik| √y_ii)² ≤ ‖v_k‖₁²: a fractional knapsack, filled
+    from the most negative eigenvalue. Never weaker than T · min(0, λ_min(S)); much better
+    when the offending eigenvectors are concentrated on a few rows of Y.
+    """
+    values, vectors = np.linalg.eigh(slack)
+    negative = values < 0
+    if not negative.any():
+        return 0.0
+    caps = np.minimum(trace_bound, np.abs(vectors[:, negative]).sum(axis=0) ** 2)
+    before = np.cumsum(caps) - caps
+    take = np.clip(trace_bound - before, 0.0, caps)  # eigh sorts ascending: most negative first
+    return float(values[negative] @ take)
 
 
 def safe_bound(model: LiftedModel, lam: np.ndarray, mu: np.ndarray) -> tuple[float, float]:
     """(a valid lower bound on the minimization form, its PSD correction term) from any
     multipliers λ (inequalities; negative entries are clipped to 0) and μ (equalities).
 
-    min cost·v + offset  ≥  −λ·h − μ·e + offset + T · min(0, λ_min(S)) + Σ_k min(0, s_k),
-    with S the symmetrized reduced-cost matrix of Y, T ≥ tr(Y), s the reduced costs of u.
+    min cost·v + offset  ≥  −λ·h − μ·e + offset + c(S) + Σ_k min(0, s_k),
+    with S the symmetrized reduced-cost matrix of Y, c(S) ≥ T · min(0, λ_min(S)) its PSD
+    correction (`_psd_correction`; T ≥ tr(Y)), s the reduced costs of u ∈ [0, 1].
     """
     d = model.order
     n_matrix = d * d
@@ -569,8 +646,7 @@ def safe_bound(model: LiftedModel, lam: np.ndarray, mu: np.ndarray) -> tuple[flo
     reduced = model.cost + model.G.T @ lam + model.E.T @ mu
     slack = reduced[:n_matrix].reshape((d, d), order="F")
     slack = (slack + slack.T) / 2
-    smallest = float(np.linalg.eigvalsh(slack)[0])
-    psd = model.trace_bound * min(0.0, smallest)
+    psd = _psd_correction(slack, model.trace_bound)
     linear = float(np.minimum(reduced[n_matrix:], 0.0).sum())  # u ∈ [0, 1]
     value = float(-lam @ model.h - mu @ model.e + psd + linear + model.offset)
     # Floating-point evaluation error of the sums above (far below solver tolerances).
@@ -640,10 +716,11 @@ def solve_lifted(model: LiftedModel, backend: str = "scs", time_limit: float | N
     point = Y.value
     return SdpSolution(None if point is None else np.asarray(point),
                        None if u is None or u.value is None else np.asarray(u.value),
-                       bound, value, psd, status, time.perf_counter() - started)
+                       bound, value, psd, status, time.perf_counter() - started,
+                       None if lam is None or mu is None else (np.asarray(lam), np.asarray(mu)))
 
 
-def sdp_bound(problem: Problem, backend: str = "scs", lift: str = "all",
+def sdp_bound(problem: Problem, backend: str = "scs", lift: str = "auto",
               products: str = "related", memory_limit: float | None = DEFAULT_MEMORY_LIMIT,
               time_limit: float | None = None, eps: float | None = None,
               max_iters: int | None = None, collapse: bool = True,
@@ -699,8 +776,9 @@ class Sdp(Solver):
         "scs" (default; first-order, for size) or "clarabel" (interior point, accurate; its
         memory grows with the fourth power of the PSD order, so small and medium models).
     lift:
-        "all" (default; Y over every column) or "cameras" (Y over the camera columns only);
-        see the module docstring for the effect on the bound.
+        "auto" (default: "all" up to PSD order `AUTO_FULL_ORDER`, "cameras" beyond), "all"
+        (Y over every column) or "cameras" (Y over the camera columns only); see the module
+        docstring for the effect on the bound.
     products:
         "related" (default), "own" (each constraint times its own variables only) or "all"
         (the full N+ operator).
@@ -727,7 +805,7 @@ class Sdp(Solver):
     status_map = STATUS_MAP
     requires = (("cvxpy", "cvxpy"), ("scs", "scs"))
 
-    def __init__(self, backend: str = "scs", lift: str = "all", products: str = "related",
+    def __init__(self, backend: str = "scs", lift: str = "auto", products: str = "related",
                  memory_limit: float | None = DEFAULT_MEMORY_LIMIT, eps: float | None = None,
                  max_iters: int | None = None, rounds: int = 16, collapse: bool = True,
                  verbose: bool = False) -> None:
@@ -770,10 +848,12 @@ class Sdp(Solver):
             return self.finish(problem, clock, None, "infeasible", message=shape.infeasible,
                                info=info)
         remaining = clock.remaining()
-        needed = _SECONDS_PER_NONZERO * size.nonzeros
+        needed = _setup_seconds(size.nonzeros)
         if remaining is not None and needed > remaining:
-            message = (f"time limit too short to build the lifted model ({size}; about "
-                       f"{needed:.2g} s); returning the greedy placement without an SDP bound")
+            message = (f"time limit too short to set up the lifted model ({size}; about "
+                       f"{needed:.2g} s before the first iteration); returning the greedy "
+                       f"placement without an SDP bound (lift='cameras' or products='own' "
+                       f"shrink the model)")
             chosen = round_and_repair(problem)
             return self.finish(problem, clock, chosen, "time_limit", message=message,
                                info=info)
