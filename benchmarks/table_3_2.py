@@ -44,13 +44,15 @@ def coarse_room10(spacing: float) -> Study:
 def coarse_section(spacing: float, time_limit: float) -> str:
     base = coarse_room10(spacing).problem()
     total = float(base.weights.sum())
-    rows = []
+    rows, faster = [], [0, 0]
     for m in (11, 10, 9, 8):
         problem = base.replace(cameras=m)
         runs = [solve(problem, "bip", time_limit=time_limit, reduce=False),
                 solve(problem, "bip", time_limit=time_limit, warm_start="annealing"),
                 solve(problem, "bip", time_limit=time_limit, warm_start="annealing",
                       highs_options={"mip_allow_restart": False})]
+        faster[0] += runs[1].seconds < runs[0].seconds
+        faster[1] += runs[2].seconds < runs[0].seconds
         row = [m, f"{runs[0].objective / total:.4f}"]
         for run in runs:
             row += [f"{run.seconds:.2f} ({run.status})", run.info["nodes"]]
@@ -62,6 +64,10 @@ def coarse_section(spacing: float, time_limit: float) -> str:
         f"### The same on a {spacing:g} m target grid\n\n{base.n_targets} samples "
         f"({base.collapsed()[0].n_targets} distinct rows), same candidates, same limit.",
         markdown_table(header, rows),
+        f"The levers are faster than the plain model on {faster[0]} of 4 camera counts, with "
+        f"restarts off as well on {faster[1]} of 4: the annealing start is already optimal "
+        "or close, but the time goes into proving it, which a better incumbent barely "
+        "shortens, and HiGHS's presolve already removes most dominated columns itself.",
     ])
 
 

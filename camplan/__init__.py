@@ -24,6 +24,7 @@ _EXPORTS = {
     "MonteCarloEstimate": "camplan.evaluation",
     "monte_carlo": "camplan.evaluation",
     "Problem": "camplan.problems",
+    "read_orlib_scp": "camplan.io",
     "bound": "camplan.solvers.bounds",
     "SolveResult": "camplan.solvers",
     "solve": "camplan.solvers",

@@ -36,7 +36,7 @@ from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, regis
 from camplan.solvers.greedy import greedy_placement
 from camplan.solvers.swap import _monotone, local_search
 
-__all__ = ["Chain", "Metropolis", "start_placement"]
+__all__ = ["Chain", "Metropolis", "calibrated_temperature", "start_placement"]
 
 #: Moves per kernel call: between calls the clock is checked and the trace extended.
 CHUNK = 20_000
