@@ -92,9 +92,9 @@ def solve(problem: Problem, solver: str = "bip", time_limit: float | None = None
 
     ``options`` configure the solver (see each solver class, e.g. `bip.Bip`); ``time_limit`` in
     seconds covers the solve (the bound below has its own); ``seed`` makes randomized solvers
-    reproducible. ``bound`` ("lp" or "sdp") also computes that relaxation's bound and gives the
-    result the tighter of it and its own (`camplan.solvers.bounds.attach_bound`), so a
-    heuristic's answer carries a proven gap.
+    reproducible. ``bound`` ("lp" or "sdp") also computes that relaxation's bound and gives
+    the result the tightest of it and its own (`camplan.solvers.bounds.attach_bound`; "sdp"
+    tries the LP too), so a heuristic's answer carries a proven gap.
     """
     _discover()
     result = get_solver(solver)(**options).solve(problem, time_limit=time_limit, seed=seed)
@@ -103,5 +103,8 @@ def solve(problem: Problem, solver: str = "bip", time_limit: float | None = None
 
         if bound not in METHODS:
             raise ValueError(f"bound must be one of {', '.join(METHODS)}, not {bound!r}")
-        attach_bound(result, problem, bound, time_limit=time_limit)
+        # The SDP is tighter in theory, but its safe dual bound can be loose when SCS stops
+        # early on a large model; the LP bound is cheap, so the result keeps the best of both.
+        for method in ("lp", bound) if bound == "sdp" else (bound,):
+            attach_bound(result, problem, method, time_limit=time_limit)
     return result
