@@ -7,15 +7,15 @@ per wall position), trimmed deterministically to the sizes of Table 4.2:
   distinct target rows seen at least twice (identical rows collapsed, one kept with weight 1),
   27 of them evenly spaced — 29 + 27 = 56 BIP columns;
 - 268 variables, 8 cameras: every 2nd wall position (62 candidates), 206 distinct rows;
-- larger, 8 cameras: every wall position (140 candidates) and every distinct row.
+- larger, 8 cameras: every wall position (124 candidates) and all 392 distinct rows.
 
-For each: the LP relaxation (HiGHS), the SDP bound with SCS (default options, the full lift,
-and the full lift time-limited) and with Clarabel, the SDP's rounded placement, and the
-optimum (bip). Then the size options on the 268-variable instance (PSD order, non-zeros,
-estimated memory, bound, seconds) and the refusal of a model that would not fit in memory.
-Writes ``results/table_4_2.md``.
+For each: the LP relaxation (HiGHS), the SDP bound with SCS (default options; the full lift,
+to tolerance and time-limited) and with Clarabel, the SDP's rounded placement, and the optimum
+(bip). Then the size options (PSD order, non-zeros, estimated memory, bound, seconds) on the
+two Table 4.2 instances, and the refusal of models that would not fit in memory. Writes
+``results/table_4_2.md``.
 
-    python benchmarks/table_4_2.py            # everything (about 15 minutes on 2 cores)
+    python benchmarks/table_4_2.py            # everything (about 20 minutes on 2 cores)
     python benchmarks/table_4_2.py --quick    # the two Table 4.2 instances, default options
 """
 
@@ -129,8 +129,17 @@ def instance_table(problem: Problem, quick: bool, full_limit: float, bip_limit: 
             limit = full_limit if n <= 300 else slow_limit
             run("full_timed", f"SDP, SCS, full lift, time limit {limit:g} s", limit,
                 lift="all")
-        run("clarabel", f"SDP, Clarabel, default options (time limit {slow_limit:g} s)",
-            slow_limit, backend="clarabel")
+        if n <= 300:
+            run("clarabel", f"SDP, Clarabel, default options (time limit {slow_limit:g} s)",
+                slow_limit, backend="clarabel")
+        else:
+            size = lifted_size(problem, backend="clarabel")
+            rows.append(["SDP, Clarabel, default options", "not run", "—",
+                         f"order {size.order}: a dense {size.order * (size.order + 1) // 2:,}² "
+                         f"KKT block (~{size.estimated_bytes / 1e9:.1f} GB, allowed) makes "
+                         "every interior-point iteration take minutes (an earlier run stopped "
+                         "at a 300 s limit after 361 s with the valid but useless bound "
+                         "441.9); use SCS"])
         if auto_cameras:
             run("clarabel_full", "SDP, Clarabel, full lift", slow_limit, backend="clarabel",
                 lift="all")
@@ -153,12 +162,20 @@ def instance_table(problem: Problem, quick: bool, full_limit: float, bip_limit: 
         "n": n, "lp": lp, "runs": runs, "optimum": optimum}
 
 
-def options_table(problem: Problem, time_limit: float) -> str:
+def options_table(problem: Problem, time_limit: float, all_products: bool) -> str:
     lp = bound(problem, "lp", tighten=False)
+    n = problem.n_candidates + problem.n_targets
     rows = []
     for lift_mode in ("all", "cameras"):
         for products in ("own", "related", "all"):
             size = lifted_size(problem, lift=lift_mode, products=products)
+            if products == "all" and n > 100 and not all_products:
+                rows.append([lift_mode, products, size.order, f"{size.nonzeros:,}",
+                             f"{size.estimated_bytes / 1e9:.2f}", "not run", "—",
+                             "SCS's setup alone takes minutes (an earlier run on a busy "
+                             "machine: 214 s and 593 s, bounds 167.4 and 265.4 at a 120 s "
+                             "limit); --all-products runs it"])
+                continue
             try:
                 (value, info), seconds = timed(sdp_bound, problem, lift=lift_mode,
                                                products=products, time_limit=time_limit)
@@ -170,8 +187,8 @@ def options_table(problem: Problem, time_limit: float) -> str:
                          f"{size.estimated_bytes / 1e9:.2f}", _fmt(value),
                          f"{seconds:.1f}", info["native_status"]])
     return "\n\n".join([
-        f"### Size options on the 268-variable instance (SCS, eps 1e-4, time limit "
-        f"{time_limit:g} s; LP bound {_fmt(lp)})",
+        f"### Size options, {n} variables (SCS, eps 1e-4, time limit {time_limit:g} s; LP "
+        f"bound {_fmt(lp)}, optimum {_fmt(solve(problem, 'bip', gap=0).objective)})",
         markdown_table(["lift", "products", "PSD order", "non-zeros", "estimated GB",
                         "SDP bound", "seconds", "SCS status"], rows)])
 
@@ -188,7 +205,7 @@ def refusal_text() -> str:
             call = ", ".join(f"{key}={value!r}" for key, value in options.items())
             messages.append(f"`solve(problem, 'sdp', {call})` on the larger instance, refused "
                             f"after {time.perf_counter() - started:.2f} s:\n\n> {error}")
-    return "\n\n".join(["### A model that would not fit in memory", *messages])
+    return "\n\n".join(["## A model that would not fit in memory", *messages])
 
 
 INSTANCE_NOTES = (
@@ -231,6 +248,8 @@ def main() -> None:
     parser.add_argument("--bip-limit", type=float, default=600.0)
     parser.add_argument("--options-limit", type=float, default=120.0,
                         help="time limit of every run of the size-options table")
+    parser.add_argument("--all-products", action="store_true",
+                        help="also run products='all' on the 268-variable instance (slow)")
     parser.add_argument("--slow-limit", type=float, default=300.0,
                         help="time limit of Clarabel runs and of the large instance's SCS runs")
     args = parser.parse_args()
@@ -247,12 +266,15 @@ def main() -> None:
         sections.append(text)
         summaries.append(summary)
     if not args.quick:
-        sections.append(options_table(instances[1], args.options_limit))
-        print(sections[-1], flush=True)
+        sections.append("## Size control: effect on the bound")
+        for problem in instances[:2]:
+            sections.append(options_table(problem, args.options_limit, args.all_products))
+            print(sections[-1], flush=True)
         sections.append(refusal_text())
     body = "\n\n".join([
-        f"2 cores; load average {load:.1f} when the run started (other jobs shared the "
-        "cores, so the seconds are pessimistic). Bounds are upper bounds (FIX); the SDP "
+        f"2 cores; load average {load:.1f} when the run started"
+        + (" (other jobs shared the cores, so the seconds are pessimistic)" if load > 1 else "")
+        + ". Bounds are upper bounds (FIX); the SDP "
         "column is the *safe* dual bound of `camplan.solvers.sdp` (valid whatever SCS's "
         "accuracy), not rounded to the integer lattice (`result.bound` is: ⌊bound⌋).",
         "## Must show",

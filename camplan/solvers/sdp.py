@@ -27,18 +27,19 @@ whose constraints are always kept):
     and, for constraints without target indicators (camera limit, budget, location and
     exactly-one groups), the indicators x_j of the targets their cameras see (that share a
     coverage row with them) — "at most one camera of this group serves target j",
-    "Σ_i y_ij ≤ m x_j". On the Table 4.2 instances this gives the bound of the full operator
-    (56 variables: 8 = 8 with either, the optimum) at a fraction of its size.
+    "Σ_i y_ij ≤ m x_j". On the 56-variable Table 4.2 instance this gives the bound of the full
+    operator (8, the optimum; LP 11.5) with 40 % of its non-zeros; on the 268-variable one
+    the full operator is 8× larger and its SCS setup alone takes minutes.
 ``products="own"``
-    Each constraint times its own variables only: the smallest model, clearly weaker
-    (``results/table_4_2.md``).
+    Each constraint times its own variables only: the smallest model (half of "related"),
+    weaker (8.01 and 162.33 instead of 8 and 162.02; ``results/table_4_2.md``).
 ``products="all"``
     Every constraint times every variable: the full N+ operator.
 ``lift="auto"`` (default)
     ``"all"`` while the PSD order 1 + columns is at most `AUTO_FULL_ORDER` (150), else
-    ``"cameras"``: SCS's iterations slow down sharply with the order, while the bound moves
-    little (268-variable instance: full lift 161.6 in 1–2 minutes, cameras 161.9 in seconds;
-    LP 170.9, optimum 157).
+    ``"cameras"``: SCS converges much more slowly with the order, while the bound moves little
+    (268-variable instance on 2 cores: full lift 162.02 in 51 s — backend value 161.62 —,
+    cameras 161.88 in 4 s; LP 170.95, optimum 157).
 ``lift="all"``
     Y is indexed by every column (cameras, coverage indicators x, pair variables).
 ``lift="cameras"``
@@ -215,7 +216,7 @@ class LiftedModel:
     Only upper-triangle entries (i ≤ j) of Y carry coefficients. ``sign`` is −1 when the BIP
     maximizes (the minimum is −(maximum)). ``lifted`` are the free formulation columns in Y
     (Y index 1 + position), ``linear`` those in u (u index = position); u continues with one
-    product variable per (``product_pairs``) pair.
+    variable per distinct product z_i z_l that involves a column outside Y.
     """
 
     order: int
