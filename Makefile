@@ -16,11 +16,11 @@ run: $(STAMP)
 	$(BIN)/camplan optimize environments/room10.yaml --out results/room10
 
 test: $(STAMP)
-	$(BIN)/ruff check camplan tests benchmarks
+	$(BIN)/ruff check camplan tests benchmarks notebooks
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)
-	$(BIN)/ruff check camplan tests benchmarks
+	$(BIN)/ruff check camplan tests benchmarks notebooks
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/visibility.py

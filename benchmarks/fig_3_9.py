@@ -1,16 +1,18 @@
 """Fig. 3.9: cameras needed for η_t = 0.8 as the occlusion angle grows (0°, 22.5°, 45°).
 
-room10 with a 16 × 16 spatial target grid × 16 orientations; mutual occlusion β = 22.5° and
+room10 (the literal 60° field of view) and room10_wide (120°, the reading under which Table
+3.2 reproduces) with a 16 × 16 spatial target grid × 16 orientations; mutual occlusion β = 22.5° and
 45° is discretized with β_m = 32.5° and 65° (the worst-case guarantee of §3.3). For each β,
 greedy FIX_CAM is solved for m = 1, 2, … until the Monte-Carlo η (with a random occluder of
 width β at each sample) reaches 0.8. Writes ``results/fig_3_9.md``.
 
-    python benchmarks/fig_3_9.py [--samples N]
+    python benchmarks/fig_3_9.py [--samples N] [--studies room10,room10_wide]
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 
 from _report import ENVIRONMENTS, markdown_table, write_result
 
@@ -29,11 +31,13 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=100_000)
     parser.add_argument("--eta", type=float, default=0.8)
     parser.add_argument("--max-cameras", type=int, default=40)
+    parser.add_argument("--studies", default="room10,room10_wide")
     args = parser.parse_args()
 
-    base = camplan.load_study(ENVIRONMENTS / "room10.yaml")
     rows = []
-    for beta, expected in DISSERTATION.items():
+    for name, beta in itertools.product(args.studies.split(","), DISSERTATION):
+        base = camplan.load_study(ENVIRONMENTS / f"{name}.yaml")
+        expected = DISSERTATION[beta]
         occlusion = None if beta == 0 else OcclusionSpec(beta_deg=beta, beta_m_deg=BETA_M[beta])
         sampling = base.spec.targets.sampling.model_copy(update={"spacing": 10 / 16})
         targets = base.spec.targets.model_copy(update={"sampling": sampling, "orientations": 16,
@@ -43,24 +47,25 @@ def main() -> None:
         vm = study.visibility()
         for k in (1, 2):
             found = None
-            for m in range(1, args.max_cameras + 1):
+            for m in range(1, args.max_cameras + 1):  # greedy is nested: m + 1 adds one camera
                 problem = Problem.from_visibility(vm, study.requirement, k=k, cameras=m)
                 estimate = monte_carlo(study, solve(problem, "greedy"), samples=args.samples,
                                        seed=0, k=k)
                 if estimate.eta >= args.eta:
                     found = m
                     break
-            rows.append([f"{beta:g}°", "—" if beta == 0 else f"{BETA_M[beta]:g}°",
+            rows.append([name, f"{beta:g}°", "—" if beta == 0 else f"{BETA_M[beta]:g}°",
                          len(study.targets), k, found or f"> {args.max_cameras}", estimate.eta,
                          expected])
     body = "\n\n".join([
-        f"room10, 16 × 16 positions × 16 orientations (× occluder starts), greedy FIX_CAM "
+        "room10 (60° field of view) and room10_wide (120°), 16 × 16 positions × 16 "
+        "orientations (× occluder starts), greedy FIX_CAM "
         f"for growing m until the Monte-Carlo η ({args.samples:,} samples, a random "
         f"occluder of width β inside the angle of view) reaches {args.eta}; η counts a "
         "sample seen by at least k cameras. The dissertation does not state k for this "
         "figure (its §3.5.1 otherwise uses k = 2), so both are shown.",
-        markdown_table(["β", "β_m", "target samples", "k", "cameras (camplan)", "η reached",
-                        "cameras (dissertation)"], rows),
+        markdown_table(["study", "β", "β_m", "target samples", "k", "cameras (camplan)",
+                        "η reached", "cameras (dissertation)"], rows),
         "As in the dissertation, guarding against wider occluders needs more cameras.",
     ])
     write_result("fig_3_9.md", "Fig. 3.9 — occlusion angle vs cameras needed", body, __file__)

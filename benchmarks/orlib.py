@@ -43,6 +43,10 @@ KNOWN_OPTIMA = {
 }
 
 
+#: HiGHS ≥ 1.13 runs a feasibility-jump heuristic at the root; SciPy's bundled 1.12 does not.
+NO_FEASIBILITY_JUMP = {"mip_heuristic_run_feasibility_jump": False}
+
+
 def bare_scipy(path: Path, time_limit: float) -> tuple[float, float, str]:
     """(objective, seconds, status) of a bare ``scipy.optimize.milp`` on the same matrix.
 
@@ -84,12 +88,22 @@ def bare_highspy(path: Path, time_limit: float) -> tuple[float, float]:
     return float(highs.getInfo().objective_function_value), seconds
 
 
-def camplan_solve(path: Path, solver: str, time_limit: float) -> tuple[float, float, str]:
-    """(objective, seconds, status) of camplan, reading the file included."""
+def camplan_solve(path: Path, solver: str, time_limit: float,
+                  **options) -> tuple[float, float, str]:
+    """(objective, seconds, status) of camplan from the read `Problem` to the result: the
+    same starting point as the bare calls, which get the matrix camplan read."""
+    problem = read_orlib_scp(path)
     start = time.perf_counter()
-    result = solve(read_orlib_scp(path), solver=solver, time_limit=time_limit)
+    result = solve(problem, solver=solver, time_limit=time_limit, **options)
     seconds = time.perf_counter() - start
     return result.objective, seconds, result.status
+
+
+def read_seconds(path: Path) -> float:
+    """Seconds of `read_orlib_scp` alone (the same for every solver, so not in the ratios)."""
+    start = time.perf_counter()
+    read_orlib_scp(path)
+    return time.perf_counter() - start
 
 
 def shown(directory: Path) -> str:
@@ -146,7 +160,8 @@ def main() -> None:
         name = path.stem
         problem = read_orlib_scp(path)
         known = KNOWN_OPTIMA.get(name)
-        bip_times, scipy_times, highspy_times = [], [], []
+        bip_times, scipy_times, highspy_times, no_jump_times = [], [], [], []
+        reading = min(read_seconds(path) for _ in range(args.repeat))
         for _ in range(args.repeat):
             objective, seconds, status = camplan_solve(path, "bip", args.time_limit)
             bip_times.append(seconds)
@@ -154,6 +169,8 @@ def main() -> None:
             scipy_times.append(scipy_seconds)
             _, highspy_seconds = bare_highspy(path, args.time_limit)
             highspy_times.append(highspy_seconds)
+            no_jump_times.append(camplan_solve(path, "bip", args.time_limit,
+                                               highs_options=NO_FEASIBILITY_JUMP)[1])
         cbc, cbc_seconds, cbc_status = camplan_solve(path, "bip-cbc", args.time_limit)
         bip_best, scipy_best = min(bip_times), min(scipy_times)
         highspy_best = min(highspy_times)
@@ -163,17 +180,19 @@ def main() -> None:
         all_optimal &= reached
         rows.append([
             name, f"{problem.n_targets} × {problem.n_candidates}", problem.matrix.nnz,
-            "?" if known is None else known,
+            f"{reading:.3f}", "?" if known is None else known,
             f"{objective:g} ({status})", f"{bip_best:.3f}",
             f"{cbc:g} ({cbc_status})", f"{cbc_seconds:.3f}",
             f"{reference:g} ({scipy_status})", f"{scipy_best:.3f}", f"{ratio:.2f}",
             f"{highspy_best:.3f}", f"{bip_best / highspy_best:.2f}",
+            f"{min(no_jump_times):.3f}", f"{min(no_jump_times) / scipy_best:.2f}",
         ])
         print(" | ".join(str(v) for v in rows[-1]), flush=True)
 
-    header = ["instance", "rows × columns", "non-zeros", "known optimum", "bip", "bip s",
-              "bip-cbc", "bip-cbc s", "bare scipy milp", "scipy s", "bip / scipy",
-              "bare highspy s", "bip / highspy"]
+    header = ["instance", "rows × columns", "non-zeros", "reading s", "known optimum", "bip",
+              "bip s", "bip-cbc", "bip-cbc s", "bare scipy milp", "scipy s", "bip / scipy",
+              "bare highspy s", "bip / highspy", "bip, no feasibility jump s",
+              "that / scipy"]
     verdict = (f"bip reaches the known optimum on {'every' if all_optimal else 'not every'} "
                f"instance; its time is at most {worst_ratio:.2f}× the bare scipy call "
                f"({'within' if worst_ratio <= 1.5 else 'NOT within'} the 1.5× target).")
@@ -181,10 +200,11 @@ def main() -> None:
         f"Instances: every `scp*.txt` in `{shown(args.directory)}` (Beasley's OR-Library set "
         "covering), read by `camplan.io.read_orlib_scp` as weighted MIN problems (k = 1, "
         "column costs). Known optima are the published ones (`KNOWN_OPTIMA` in the script).",
-        "Timing: wall seconds of `camplan.solve(read_orlib_scp(path), solver)` — reading the "
-        "file, row collapsing, dominance, building and passing the model, solving and "
-        "evaluating the placement all included — against a bare `scipy.optimize.milp` call on "
-        "the same sparse matrix (its reading not counted). Both were warmed up once on the "
+        "Timing: wall seconds of `camplan.solve(problem, solver)` from the `Problem` that "
+        "`read_orlib_scp` returned — row collapsing, dominance, building and passing the "
+        "model, solving and evaluating the placement all included — against a bare "
+        "`scipy.optimize.milp` call on the same sparse matrix. Reading the file is the same "
+        "for every contestant and shown on its own ('reading s'). Both were warmed up once on the "
         f"first instance before timing, so imports and first-call costs are not counted; bip "
         f"and scipy each ran {args.repeat}× interleaved, and the fastest run is shown. A bare "
         "highspy call (the HiGHS build bip uses, the same matrix passed in one `passModel`, "
@@ -196,8 +216,10 @@ def main() -> None:
         f"Caveat: SciPy {scipy_version()} bundles its own HiGHS ({scipy_highs()}), older than "
         f"highspy's ({highspy_version()}), so bip / scipy mixes camplan's modeling overhead "
         "with the difference between two HiGHS versions: the newer one runs a feasibility-jump "
-        "heuristic at the root that costs a few hundredths of a second on the smallest "
-        "instance and pays off on the others. The machine was shared with other jobs, so "
+        "heuristic at the root. The last two columns turn it off "
+        "(`highs_options={'mip_heuristic_run_feasibility_jump': False}`): it costs about a "
+        "hundredth of a second on the smallest instance and saves half a second on scp51, so "
+        "bip keeps HiGHS's default. The machine was shared with other jobs, so "
         "seconds vary by ±30 % between runs.",
     ])
     write_result("orlib.md", "OR-Library set covering (scp)", body, __file__)

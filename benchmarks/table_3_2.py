@@ -1,8 +1,19 @@
 """Table 3.2: room10 FIX_CAM (k = 2, 8–11 cameras) with the exact BIP and the LP relaxation.
 
-For m = 11, 10, 9, 8 cameras on ``environments/room10.yaml`` (every sample must be seen by
-k = 2 cameras, at most one camera per wall location): the covered fraction (objective / total
-sample weight), the proven bound and the seconds of
+First the dissertation's own setting: Table 3.2 was solved "using the same environment as in
+Figure 3.6c", the target grid of Algorithm 1's third iteration (the centre, then the 5 m and
+the 2.5 m cell centres: 20 free positions × 8 orientations; `refinement_grid(study, 3)`), with
+cameras of a 120° field of view (``environments/room10_wide.yaml`` says why). For
+m = 11, 10, 9, 8: ``bip`` with its defaults (proven optimum, seconds, branch-and-bound nodes),
+the LP bound, ``greedy`` and ``annealing``, and the Monte-Carlo η (k = 2) of the bip and greedy
+placements, next to the dissertation's lp_solve and greedy figures. The same grid follows with
+room10's literal 60° field of view.
+
+Then the study's own 1 m grid (96 positions — finer than the dissertation's grid, where it
+reports that lp_solve "fails to terminate"). For m = 11, 10, 9, 8 cameras on
+``environments/room10.yaml`` (every sample must be seen by k = 2 cameras, at most one camera
+per wall location): the covered fraction (objective / total sample weight), the proven bound
+and the seconds of
 
 - ``bip`` as it was before the levers of issue 3 (no dominance reduction, no warm start),
 - ``bip`` with them: dominated candidates forced out (default) and a warm start from
@@ -13,7 +24,7 @@ next to the dissertation's lp_solve and greedy figures; then the same on a coars
 grid (where branch and bound does finish), with the levers and with HiGHS restarts off as
 well. Writes ``results/table_3_2.md``.
 
-    python benchmarks/table_3_2.py [--time-limit 60]
+    python benchmarks/table_3_2.py [--time-limit 60] [--proof-limit 600]
 """
 
 from __future__ import annotations
@@ -24,12 +35,64 @@ import yaml
 from _report import ENVIRONMENTS, markdown_table, write_result
 
 import camplan
+from camplan.evaluation import monte_carlo, refinement_grid
+from camplan.problems import Problem
 from camplan.solvers import registered, solve
 from camplan.study import Study, parse_study
+from camplan.targets import samples_at
+from camplan.visibility import visibility_matrix
 
 #: Dissertation Table 3.2 (lp_solve; greedy), m → (fraction, seconds, greedy fraction).
 DISSERTATION = {11: (0.99, 1.20, 0.98), 10: (0.98, 46.36, 0.98), 9: (0.97, 113.01, 0.97),
                 8: (0.96, 382.72, 0.94)}
+
+
+def dissertation_grid_section(study: Study, time_limit: float, samples: int, title: str,
+                              closing: str) -> tuple[str, bool]:
+    """Table 3.2 on Algorithm 1's third target grid (the dissertation's Fig. 3.6c):
+    (markdown, whether bip proved every camera count)."""
+    positions = refinement_grid(study, 3)
+    targets = samples_at(study.spec.targets, positions)
+    matrix = visibility_matrix(study.environment, study.candidates, targets, progress=False)
+    base = Problem.from_visibility(matrix, study.requirement)
+    total = float(base.weights.sum())
+    rows, proven, slowest = [], 0, 0.0
+
+    def eta(result) -> str:
+        return f"{monte_carlo(study, result, samples=samples, seed=0, progress=False).eta:.4f}"
+
+    for m in (11, 10, 9, 8):
+        problem = base.replace(cameras=m)
+        exact = solve(problem, "bip", time_limit=time_limit)
+        relaxed = solve(problem, "lp")
+        greedy = solve(problem, "greedy")
+        annealing = solve(problem, "annealing", seed=0)
+        proven += exact.status == "optimal"
+        slowest = max(slowest, exact.seconds)
+        paper = DISSERTATION[m]
+        rows.append([
+            m, f"{exact.objective / total:.4f}", f"{exact.bound / total:.4f}",
+            f"{exact.seconds:.2f} ({exact.status})", exact.info["nodes"], eta(exact),
+            f"{relaxed.bound / total:.4f}", f"{greedy.objective / total:.4f}", eta(greedy),
+            f"{annealing.objective / total:.4f} ({annealing.seconds:.1f} s)",
+            f"{paper[0]:.2f}", f"{paper[1]:.2f}", f"{paper[2]:.2f}",
+        ])
+        print(" | ".join(str(v) for v in rows[-1]), flush=True)
+    header = ["m", "bip: fraction", "bound", "s", "nodes", "η (bip)", "LP bound", "greedy",
+              "η (greedy)", "annealing", "dissertation lp_solve", "lp_solve s",
+              "dissertation greedy"]
+    text = "\n\n".join([
+        f"## {title}",
+        f"`{study.name}` on the target grid of Fig. 3.6c ({len(positions)} free positions × 8 "
+        f"orientations = {base.n_targets} samples), {base.n_candidates} candidates, k = 2, one "
+        f"camera per location. bip with its defaults (gap 1e-4, time limit {time_limit:g} s); "
+        f"η is the Monte-Carlo mean visibility (k = 2, {samples:,} samples, seed 0) of the "
+        "placement over the whole room, as in the dissertation's η column.",
+        markdown_table(header, rows),
+        f"bip proves the optimum for {proven} of 4 camera counts; the slowest took "
+        f"{slowest:.2f} s (lp_solve: up to 382.72 s). {closing}",
+    ])
+    return text, proven == 4
 
 
 def coarse_room10(spacing: float) -> Study:
@@ -74,6 +137,10 @@ def coarse_section(spacing: float, time_limit: float) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument("--proof-limit", type=float, default=600.0,
+                        help="time limit of the bip runs on the dissertation's grid")
+    parser.add_argument("--samples", type=int, default=50_000,
+                        help="Monte-Carlo samples per η")
     parser.add_argument("--coarse", type=float, default=2.5,
                         help="target spacing of the second table (0: skip it)")
     args = parser.parse_args()
@@ -82,6 +149,19 @@ def main() -> None:
     base = study.problem()
     total = float(base.weights.sum())
     solve(base.replace(cameras=11), "lp")  # warm-up: HiGHS import and thread pool
+    wide = camplan.load_study(ENVIRONMENTS / "room10_wide.yaml")
+    reproduced, wide_proven = dissertation_grid_section(
+        wide, args.proof_limit, args.samples,
+        "The dissertation's setting: Fig. 3.6c's grid, 120° cameras",
+        "Covered fractions, greedy's and η come within about two points of the dissertation's, "
+        "which is why `room10_wide` reads its \"field of view of 60 degrees\" as a half-angle "
+        "(see the study file).")
+    literal, _ = dissertation_grid_section(
+        study, args.proof_limit, args.samples,
+        "The same grid with the literal 60° field of view (room10)",
+        "With half the field of view fewer samples can be seen twice, the LP bound sits 2–7 % "
+        "above the optimum instead of at it, and branch and bound needs thousands of nodes: "
+        "the nodes column, not the model size, is what the seconds follow.")
 
     def cell(result) -> tuple[str, str, str]:
         bound = "–" if result.bound is None else f"{result.bound / total:.4f}"
@@ -111,7 +191,17 @@ def main() -> None:
               "s", "annealing start", "lp: rounded", "LP bound", "lp s", "greedy",
               "dissertation lp_solve", "lp_solve s", "dissertation greedy"]
     proven = sum(optimal)
+    grid_note = (
+        "Table 3.2 was solved \"using the same environment as in Figure 3.6c\": the target grid "
+        "of Algorithm 1's third iteration, here `camplan.evaluation.refinement_grid(study, 3)` "
+        "(the centre, then the 5 m and the 2.5 m cell centres, minus the one inside the "
+        "pillar). Fractions are samples seen at least twice / all samples.")
     body = "\n\n".join([
+        "## Must show",
+        f"- On the dissertation's setting bip proves the optimum for all of 8–11 cameras: "
+        f"{'yes' if wide_proven else 'NO'} (seconds in the first table).",
+        grid_note, reproduced, literal,
+        "## The study's 1 m grid (finer than the dissertation's)",
         f"room10: {base.n_targets} target samples (96 positions × 8 orientations; "
         f"{base.collapsed()[0].n_targets} distinct rows), {base.n_candidates} candidates (40 "
         "wall locations × 8 yaws), k = 2, at most one camera per location. Fractions are "
@@ -121,9 +211,9 @@ def main() -> None:
         "and `warm_start='annealing'` (its seconds included).",
         markdown_table(header, rows),
         f"bip with the levers proves optimality for {proven} of 4 camera counts within the "
-        "limit. Our room10 is not the dissertation's: our visibility model (front-half "
-        "orientation test, 60° field of view, 8 yaws per location) leaves far fewer samples "
-        "coverable twice (≈ 0.7–0.8 against 0.96–0.99), and the LP relaxation of max "
+        "limit. This grid is finer than the dissertation's (on a grid refined once more it "
+        "reports that lp_solve fails to terminate), and near the walls far fewer samples are "
+        "coverable twice (≈ 0.7–0.8 against 0.96–0.99), so the LP relaxation of max "
         "k-coverage is then weak — it spreads the 8–11 cameras fractionally over 20+ "
         "locations so that every sample is seen exactly twice — leaving a 10–15 % gap that "
         "branch and bound closes only slowly.",

@@ -15,6 +15,7 @@ from camplan.evaluation import (
     min_cameras_by_refinement,
     monte_carlo,
     orientation_blind_study,
+    refinement_grid,
     uniform_placement,
 )
 
@@ -82,6 +83,19 @@ def test_fix_search_finds_the_smallest_m_that_reaches_the_target(room10):
     assert all(eta >= 0.6 for eta in etas[:-1])
     if len(etas) < 10:  # it stopped because the last m fell below the target
         assert etas[-1] < 0.6 and result.cameras == cameras[-2]
+
+
+def test_refinement_grid_is_algorithm_1s_nested_grids(room10):
+    first, second, third = (refinement_grid(room10, n) for n in (1, 2, 3))
+    assert len(first) == 1 and np.allclose(first[0], [4.95, 4.95], atol=0.06)
+    # centre + four 5 m cells; then sixteen 2.5 m cells minus the one inside the pillar
+    assert len(second) == 5 and len(third) == 20
+    assert np.array_equal(third[: len(second)], second)  # each grid keeps the earlier ones
+    assert len(np.unique(third, axis=0)) == len(third)
+    assert room10.environment.floor_free(third, 1.5).all()
+    assert not any(np.allclose(p, [6.25, 3.75]) for p in third)  # inside the pillar
+    with pytest.raises(ValueError, match="iterations"):
+        refinement_grid(room10, 0)
 
 
 def test_bad_eta_target(room10):

@@ -6,6 +6,7 @@ from camplan.evaluation.min_cameras import (
     Step,
     min_cameras_by_fix,
     min_cameras_by_refinement,
+    refinement_grid,
 )
 from camplan.evaluation.monte_carlo import (
     CENSUS_HEIGHTS,
@@ -21,4 +22,4 @@ from camplan.evaluation.monte_carlo import (
 __all__ = ["CENSUS_HEIGHTS", "FinitePrior", "HeightModel", "MinCamerasResult",
            "MonteCarloEstimate", "Step", "VisibilityMap", "min_cameras_by_fix",
            "min_cameras_by_refinement", "monte_carlo", "orientation_blind_study",
-           "placement_indices", "uniform_placement", "wilson_interval"]
+           "placement_indices", "refinement_grid", "uniform_placement", "wilson_interval"]

@@ -77,6 +77,25 @@ def _central_position(study: Study) -> np.ndarray:
     return fine[[np.argmin(np.linalg.norm(fine - centre, axis=1))]]
 
 
+def refinement_grid(study: Study, iterations: int,
+                    initial_spacing: float | None = None) -> np.ndarray:
+    """(P, 2) target floor positions (metres) of Algorithm 1's first ``iterations`` grids,
+    without dropping: the central position, then the cell centres of grids with spacing
+    ``initial_spacing`` (default: half the floor's larger side), halved each iteration.
+    ``refinement_grid(room10, 3)`` is the grid of the dissertation's Fig. 3.6c on which its
+    Table 3.2 was solved (centre + 5 m cells + 2.5 m cells: 20 free positions)."""
+    if iterations < 1:
+        raise ValueError(f"iterations must be at least 1, got {iterations}")
+    xmin, ymin, xmax, ymax = study.environment.bounds
+    spacing = initial_spacing or max(xmax - xmin, ymax - ymin) / 2
+    grids = [_central_position(study)]
+    for _ in range(iterations - 1):
+        grids.append(_grid_positions(study, spacing))
+        spacing /= 2
+    _, first = np.unique(np.round(np.concatenate(grids), 6), axis=0, return_index=True)
+    return np.concatenate(grids)[np.sort(first)]
+
+
 def _solve_min(study: Study, xy: np.ndarray, k: int, solver: str, time_limit: float | None,
                seed: int, options: dict[str, Any]):
     """MIN_CAM over target positions ``xy``: (result or None, number of samples)."""
