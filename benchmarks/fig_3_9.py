@@ -26,6 +26,22 @@ DISSERTATION = {0.0: 6, 22.5: 8, 45.0: 12}
 BETA_M = {22.5: 32.5, 45.0: 65.0}
 
 
+def matches(rows: list[list]) -> str:
+    """Which (study, k) reproduce the dissertation's camera counts for every β."""
+    exact = []
+    for name, k in dict.fromkeys((row[0], row[4]) for row in rows):
+        counts = [(row[5], row[7]) for row in rows if (row[0], row[4]) == (name, k)]
+        if all(found == expected for found, expected in counts):
+            exact.append(f"{name} with k = {k}")
+    if not exact:
+        return "No study reproduces the dissertation's counts exactly."
+    text = f"The dissertation's counts are reproduced exactly by {' and '.join(exact)}"
+    if exact == ["room10_wide with k = 2"]:
+        text += (": evidence for reading its \"60 degrees\" as the half-angle of a 120° field "
+                 "of view, and that the figure uses k = 2 like the rest of §3.5.1")
+    return text + "."
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=100_000)
@@ -66,7 +82,8 @@ def main() -> None:
         "figure (its §3.5.1 otherwise uses k = 2), so both are shown.",
         markdown_table(["study", "β", "β_m", "target samples", "k", "cameras (camplan)",
                         "η reached", "cameras (dissertation)"], rows),
-        "As in the dissertation, guarding against wider occluders needs more cameras.",
+        "As in the dissertation, guarding against wider occluders needs more cameras. "
+        + matches(rows),
     ])
     write_result("fig_3_9.md", "Fig. 3.9 — occlusion angle vs cameras needed", body, __file__)
 

@@ -45,6 +45,9 @@ from camplan.visibility import visibility_matrix
 #: Dissertation Table 3.2 (lp_solve; greedy), m → (fraction, seconds, greedy fraction).
 DISSERTATION = {11: (0.99, 1.20, 0.98), 10: (0.98, 46.36, 0.98), 9: (0.97, 113.01, 0.97),
                 8: (0.96, 382.72, 0.94)}
+#: Its Monte-Carlo η, m → (lp_solve placement, greedy placement).
+DISSERTATION_ETA = {11: (0.9205, 0.9245), 10: (0.9170, 0.9199), 9: (0.9029, 0.8956),
+                    8: (0.8981, 0.8761)}
 
 
 def dissertation_grid_section(study: Study, time_limit: float, samples: int, title: str,
@@ -56,10 +59,10 @@ def dissertation_grid_section(study: Study, time_limit: float, samples: int, tit
     matrix = visibility_matrix(study.environment, study.candidates, targets, progress=False)
     base = Problem.from_visibility(matrix, study.requirement)
     total = float(base.weights.sum())
-    rows, proven, slowest = [], 0, 0.0
+    rows, proven, slowest, lp_gaps, deviations = [], 0, 0.0, [], {"fraction": [], "η": []}
 
-    def eta(result) -> str:
-        return f"{monte_carlo(study, result, samples=samples, seed=0, progress=False).eta:.4f}"
+    def eta(result) -> float:
+        return monte_carlo(study, result, samples=samples, seed=0, progress=False).eta
 
     for m in (11, 10, 9, 8):
         problem = base.replace(cameras=m)
@@ -69,18 +72,30 @@ def dissertation_grid_section(study: Study, time_limit: float, samples: int, tit
         annealing = solve(problem, "annealing", seed=0)
         proven += exact.status == "optimal"
         slowest = max(slowest, exact.seconds)
-        paper = DISSERTATION[m]
+        lp_gaps.append(100 * (relaxed.bound - exact.objective) / exact.objective)
+        paper, paper_eta = DISSERTATION[m], DISSERTATION_ETA[m]
+        etas = eta(exact), eta(greedy)
+        deviations["fraction"] += [abs(exact.objective / total - paper[0]),
+                                   abs(greedy.objective / total - paper[2])]
+        deviations["η"] += [abs(etas[0] - paper_eta[0]), abs(etas[1] - paper_eta[1])]
         rows.append([
             m, f"{exact.objective / total:.4f}", f"{exact.bound / total:.4f}",
-            f"{exact.seconds:.2f} ({exact.status})", exact.info["nodes"], eta(exact),
-            f"{relaxed.bound / total:.4f}", f"{greedy.objective / total:.4f}", eta(greedy),
+            f"{exact.seconds:.2f} ({exact.status})", exact.info["nodes"],
+            f"{etas[0]:.4f} ({paper_eta[0]:.4f})", f"{relaxed.bound / total:.4f}",
+            f"{greedy.objective / total:.4f}", f"{etas[1]:.4f} ({paper_eta[1]:.4f})",
             f"{annealing.objective / total:.4f} ({annealing.seconds:.1f} s)",
             f"{paper[0]:.2f}", f"{paper[1]:.2f}", f"{paper[2]:.2f}",
         ])
         print(" | ".join(str(v) for v in rows[-1]), flush=True)
-    header = ["m", "bip: fraction", "bound", "s", "nodes", "η (bip)", "LP bound", "greedy",
-              "η (greedy)", "annealing", "dissertation lp_solve", "lp_solve s",
-              "dissertation greedy"]
+    header = ["m", "bip: fraction", "bound", "s", "nodes", "η bip (dissertation)", "LP bound",
+              "greedy", "η greedy (dissertation)", "annealing", "dissertation lp_solve",
+              "lp_solve s", "dissertation greedy"]
+    lp_text = ("The LP bound equals the optimum, so the proof is at the root." if
+               max(lp_gaps) < 0.05 else
+               f"The LP bound lies {min(lp_gaps):.1f}–{max(lp_gaps):.1f} % above the optimum.")
+    agreement = (f"Against the dissertation, the covered fractions (bip and greedy) differ by "
+                 f"at most {100 * max(deviations['fraction']):.1f} points and η by at most "
+                 f"{100 * max(deviations['η']):.1f} points.")
     text = "\n\n".join([
         f"## {title}",
         f"`{study.name}` on the target grid of Fig. 3.6c ({len(positions)} free positions × 8 "
@@ -90,7 +105,7 @@ def dissertation_grid_section(study: Study, time_limit: float, samples: int, tit
         "placement over the whole room, as in the dissertation's η column.",
         markdown_table(header, rows),
         f"bip proves the optimum for {proven} of 4 camera counts; the slowest took "
-        f"{slowest:.2f} s (lp_solve: up to 382.72 s). {closing}",
+        f"{slowest:.2f} s (lp_solve: up to 382.72 s). {lp_text} {agreement} {closing}",
     ])
     return text, proven == 4
 
@@ -153,22 +168,21 @@ def main() -> None:
     reproduced, wide_proven = dissertation_grid_section(
         wide, args.proof_limit, args.samples,
         "The dissertation's setting: Fig. 3.6c's grid, 120° cameras",
-        "Covered fractions, greedy's and η come within about two points of the dissertation's, "
-        "which is why `room10_wide` reads its \"field of view of 60 degrees\" as a half-angle "
-        "(see the study file).")
+        "This agreement is why `room10_wide` reads the dissertation's \"field of view of 60 "
+        "degrees\" as a half-angle (see the study file).")
     literal, _ = dissertation_grid_section(
         study, args.proof_limit, args.samples,
         "The same grid with the literal 60° field of view (room10)",
-        "With half the field of view fewer samples can be seen twice, the LP bound sits 2–7 % "
-        "above the optimum instead of at it, and branch and bound needs thousands of nodes: "
-        "the nodes column, not the model size, is what the seconds follow.")
+        "With half the field of view fewer samples can be seen twice, the LP bound leaves a "
+        "gap, and branch and bound needs thousands of nodes to close it: the nodes column, not "
+        "the model size, is what the seconds follow.")
 
     def cell(result) -> tuple[str, str, str]:
         bound = "–" if result.bound is None else f"{result.bound / total:.4f}"
         fraction = f"{result.objective / total:.4f}"
         return fraction, bound, f"{result.seconds:.2f} ({result.status})"
 
-    rows, optimal = [], []
+    rows, optimal, gaps, fractions = [], [], [], []
     for m in (11, 10, 9, 8):
         problem = base.replace(cameras=m)
         plain = solve(problem, "bip", time_limit=args.time_limit, reduce=False)
@@ -176,6 +190,8 @@ def main() -> None:
         relaxed = solve(problem, "lp")
         greedy = solve(problem, "greedy") if "greedy" in registered() else None
         optimal.append(levers.status == "optimal")
+        gaps.append(100 * (levers.bound - levers.objective) / levers.objective)
+        fractions.append(levers.objective / total)
         paper = DISSERTATION[m]
         rows.append([
             m, *cell(plain), *cell(levers),
@@ -213,10 +229,11 @@ def main() -> None:
         f"bip with the levers proves optimality for {proven} of 4 camera counts within the "
         "limit. This grid is finer than the dissertation's (on a grid refined once more it "
         "reports that lp_solve fails to terminate), and near the walls far fewer samples are "
-        "coverable twice (≈ 0.7–0.8 against 0.96–0.99), so the LP relaxation of max "
+        f"coverable twice ({min(fractions):.2f}–{max(fractions):.2f} against 0.96–0.99), so "
+        "the LP relaxation of max "
         "k-coverage is then weak — it spreads the 8–11 cameras fractionally over 20+ "
-        "locations so that every sample is seen exactly twice — leaving a 10–15 % gap that "
-        "branch and bound closes only slowly.",
+        f"locations so that every sample is seen exactly twice — leaving a {min(gaps):.0f}–"
+        f"{max(gaps):.0f} % gap at the limit that branch and bound closes only slowly.",
         coarse_section(args.coarse, args.time_limit) if args.coarse else "",
     ])
     write_result("table_3_2.md", "Table 3.2 — room10 FIX_CAM, k = 2", body, __file__)

@@ -6,8 +6,10 @@
 # literally as a 60° horizontal field of view (room10.yaml), eleven cameras see at most 96 % of
 # the Fig. 3.6c target samples twice and η stays near 0.73, where the dissertation reports
 # 0.99 and η = 0.92. Read as a 60° half-angle — 120° across — the covered fractions (1.00 /
-# 1.00 / 0.99 / 0.98 for 11 / 10 / 9 / 8 cameras), greedy's and η (0.92–0.94) come within two
-# points of Table 3.2 (benchmarks/table_3_2.py). Everything else is room10.
+# 1.00 / 0.99 / 0.98 for 11 / 10 / 9 / 8 cameras), greedy's and η (0.92–0.94) come within a
+# few points of Table 3.2 (benchmarks/table_3_2.py), and Fig. 3.9's camera counts for η = 0.8
+# under occlusion come out exactly as published, 6 / 8 / 12 with k = 2 (benchmarks/fig_3_9.py;
+# the literal 60° needs 12 / 15 / 20). Everything else is room10.
 name: room10_wide
 description: room10 with 120° cameras (the field of view under which Table 3.2 reproduces)
 environment:
