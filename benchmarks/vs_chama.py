@@ -186,9 +186,13 @@ def main() -> None:
             verdicts.append(ratio >= 2.0 and same)
         else:
             reach = time_to_reach(ours["trace"], theirs["objective"])
-            verdict = ("both at the limit; camplan reached chama's final incumbent after "
-                       f"{reach:.1f} s" if reach is not None else
-                       "both at the limit; camplan's incumbent stayed below chama's")
+            who = {(True, False): "camplan proved it, chama stopped at the limit",
+                   (False, True): "chama proved it, camplan stopped at the limit",
+                   (False, False): "both at the limit"}[(ours["status"] == "optimal",
+                                                          theirs["status"] == "optimal")]
+            verdict = (f"{who}; camplan reached chama's final incumbent after {reach:.1f} s"
+                       if reach is not None else f"{who}; camplan's incumbent stayed below "
+                       "chama's")
             verdicts.append(False)
 
         def bound(value: float | None) -> str:
