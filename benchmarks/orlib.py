@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _report import ROOT, markdown_table, write_result
+from _report import ROOT, markdown_table, timed, write_result
 
 from camplan.io import read_orlib_scp
 from camplan.solvers import solve
@@ -92,18 +92,14 @@ def camplan_solve(path: Path, solver: str, time_limit: float,
                   **options) -> tuple[float, float, str]:
     """(objective, seconds, status) of camplan from the read `Problem` to the result: the
     same starting point as the bare calls, which get the matrix camplan read."""
-    problem = read_orlib_scp(path)
-    start = time.perf_counter()
-    result = solve(problem, solver=solver, time_limit=time_limit, **options)
-    seconds = time.perf_counter() - start
+    result, seconds = timed(solve, read_orlib_scp(path), solver=solver,
+                            time_limit=time_limit, **options)
     return result.objective, seconds, result.status
 
 
 def read_seconds(path: Path) -> float:
     """Seconds of `read_orlib_scp` alone (the same for every solver, so not in the ratios)."""
-    start = time.perf_counter()
-    read_orlib_scp(path)
-    return time.perf_counter() - start
+    return timed(read_orlib_scp, path)[1]
 
 
 def shown(directory: Path) -> str:

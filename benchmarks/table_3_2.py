@@ -36,7 +36,6 @@ from _report import ENVIRONMENTS, markdown_table, write_result
 
 import camplan
 from camplan.evaluation import monte_carlo, refinement_grid
-from camplan.problems import Problem
 from camplan.solvers import registered, solve
 from camplan.study import Study, parse_study
 from camplan.targets import samples_at
@@ -57,7 +56,7 @@ def dissertation_grid_section(study: Study, time_limit: float, samples: int, tit
     positions = refinement_grid(study, 3)
     targets = samples_at(study.spec.targets, positions)
     matrix = visibility_matrix(study.environment, study.candidates, targets, progress=False)
-    base = Problem.from_visibility(matrix, study.requirement)
+    base = study.problem(matrix)
     total = float(base.weights.sum())
     rows, proven, slowest, lp_gaps, deviations = [], 0, 0.0, [], {"fraction": [], "η": []}
 

@@ -27,7 +27,7 @@ import time
 from functools import cache
 
 import numpy as np
-from _report import ENVIRONMENTS, markdown_table, write_result
+from _report import ENVIRONMENTS, markdown_table, timed, write_result
 
 import camplan
 from camplan.problems import Problem
@@ -65,12 +65,6 @@ def trimmed(every: int, variables: int | None, cameras: int) -> Problem:
         keep = np.unique(np.linspace(0, problem.n_targets - 1, rows).round().astype(np.int64))
         problem = problem.select_targets(keep)
     return problem.replace(weights=None)
-
-
-def timed(function, *args, **kwargs):
-    started = time.perf_counter()
-    value = function(*args, **kwargs)
-    return value, time.perf_counter() - started
 
 
 def sdp_row(problem: Problem, label: str, time_limit: float | None,

@@ -23,7 +23,7 @@ def fig_3_6c_problem() -> Problem:
     study = camplan.load_study(ROOT / "environments" / "room10_wide.yaml")
     targets = samples_at(study.spec.targets, refinement_grid(study, 3))
     matrix = visibility_matrix(study.environment, study.candidates, targets, progress=False)
-    return Problem.from_visibility(matrix, study.requirement)
+    return study.problem(matrix)
 
 
 def test_the_grid_is_the_dissertations_size(fig_3_6c_problem):

@@ -668,6 +668,7 @@ def solve_lifted(model: LiftedModel, backend: str = "scs", time_limit: float | N
 
     import cvxpy as cp
 
+    _check_backend(backend)
     started = time.perf_counter()
     d = model.order
     Y = cp.Variable((d, d), symmetric=True)
@@ -685,7 +686,7 @@ def solve_lifted(model: LiftedModel, backend: str = "scs", time_limit: float | N
         options.update(eps_abs=eps or 1e-4, eps_rel=eps or 1e-4, max_iters=max_iters or 20_000)
         if time_limit is not None:
             options["time_limit_secs"] = max(float(time_limit), 0.01)
-    elif backend == "clarabel":
+    else:  # "clarabel"
         solver = cp.CLARABEL
         tolerance = eps or 1e-7
         options.update(tol_gap_abs=tolerance, tol_gap_rel=tolerance, tol_feas=tolerance)
@@ -693,9 +694,6 @@ def solve_lifted(model: LiftedModel, backend: str = "scs", time_limit: float | N
             options["max_iter"] = int(max_iters)
         if time_limit is not None:
             options["time_limit"] = max(float(time_limit), 0.01)
-    else:
-        raise ValueError(f"backend must be one of {', '.join(map(repr, BACKENDS))}, "
-                         f"got {backend!r}")
     options.update(backend_options)
     try:
         with warnings.catch_warnings():
