@@ -1,0 +1,78 @@
+"""`camplan visibility`: build a study's matrix and report its size and cost."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from camplan.commands._common import (
+    BackendOption,
+    JsonOption,
+    StudyArgument,
+    build_matrix,
+    check_suffix,
+    console,
+    dumps,
+    key_value_table,
+    load,
+    new_figure,
+    save_figure,
+)
+
+
+def _coverage_plot(vm, study, path: Path) -> None:
+    from camplan.report import plot_coverage_map
+
+    figure, ax = new_figure(study.environment)
+    plot_coverage_map(vm, study.environment, ax=ax,
+                      title=f"{study.name}: candidates seeing each position")
+    save_figure(figure, path)
+
+
+
+
+def _visibility_table(summary: dict, title: str) -> Table:
+    rows = [
+        ("matrix (targets × candidates)", f"{summary['targets']:,} × {summary['candidates']:,}"),
+        ("target positions / candidate locations",
+         f"{summary['target_positions']:,} / {summary['locations']:,}"),
+        ("nonzeros (density)", f"{summary['nonzeros']:,} ({summary['density']:.2%})"),
+        ("pairs", f"{summary['pairs']:,}"),
+        ("pruned before ray casting", f"{summary['pruned_before_casting']:,}"),
+        ("segments cast", f"{summary['segments_cast']:,}"),
+        ("backend / seconds", f"{summary['backend']} / {summary['seconds']:.3f}"),
+        ("samples no candidate sees", f"{summary['unseen_targets']:,}"),
+    ]
+    return key_value_table(title, rows)
+
+
+def visibility(
+    study_path: StudyArgument,
+    backend: BackendOption = "auto",
+    save: Annotated[Path | None, typer.Option("--save", help="write the matrix (.npz)")] = None,
+    as_json: JsonOption = False,
+    plot: Annotated[Path | None, typer.Option("--plot", help="write a coverage map (.png)")]
+    = None,
+) -> None:
+    """Build the visibility matrix of a study and report its size and cost."""
+    check_suffix(save, ".npz", "--save")
+    check_suffix(plot, ".png", "--plot")
+    study = load(study_path)
+    vm = build_matrix(study, backend)
+    summary = {"study": study.name, **vm.summary()}
+    if save is not None:
+        vm.save(save)
+    if plot is not None:
+        _coverage_plot(vm, study, plot)
+    if as_json:
+        typer.echo(dumps(summary))
+    else:
+        console.print(_visibility_table(summary, f"visibility of {study.name}"))
+
+
+def register(app: typer.Typer) -> None:
+    """Add this module's command to ``app``."""
+    app.command()(visibility)
