@@ -1,9 +1,12 @@
 """Table 3.2: room10 FIX_CAM (k = 2, 8–11 cameras) with the exact BIP and the LP relaxation.
 
 First the dissertation's own setting: Table 3.2 was solved "using the same environment as in
-Figure 3.6c", the target grid of Algorithm 1's third iteration (the centre, then the 5 m and
-the 2.5 m cell centres: 20 free positions × 8 orientations; `refinement_grid(study, 3)`), with
-cameras of a 120° field of view (``environments/room10_wide.yaml`` says why). For
+Figure 3.6c", the target grid of Algorithm 1's third iteration. Two readings of that grid:
+Algorithm 1's own rule (a lattice through the centre, at least one interval from the walls:
+45 free positions × 8 orientations; `refinement_grid(study, 3)`) and the earlier cell-centre
+reading (20 positions; `refinement_grid(study, 3, layout="cells")`); the dissertation states
+neither count. Cameras of a 120° field of view (``environments/room10_wide.yaml``; other
+fields of view are compared in ``benchmarks/fov_reading.py``). For
 m = 11, 10, 9, 8: ``bip`` with its defaults (proven optimum, seconds, branch-and-bound nodes),
 the LP bound, ``greedy`` and ``annealing``, and the Monte-Carlo η (k = 2) of the bip and greedy
 placements, next to the dissertation's lp_solve and greedy figures. The same grid follows with
@@ -50,10 +53,10 @@ DISSERTATION_ETA = {11: (0.9205, 0.9245), 10: (0.9170, 0.9199), 9: (0.9029, 0.89
 
 
 def dissertation_grid_section(study: Study, time_limit: float, samples: int, title: str,
-                              closing: str) -> tuple[str, bool]:
-    """Table 3.2 on Algorithm 1's third target grid (the dissertation's Fig. 3.6c):
-    (markdown, whether bip proved every camera count)."""
-    positions = refinement_grid(study, 3)
+                              closing: str, layout: str) -> tuple[str, bool]:
+    """Table 3.2 on Algorithm 1's third target grid (the dissertation's Fig. 3.6c) laid by
+    ``layout`` (see `refinement_grid`): (markdown, whether bip proved every camera count)."""
+    positions = refinement_grid(study, 3, layout=layout)
     targets = samples_at(study.spec.targets, positions)
     matrix = visibility_matrix(study.environment, study.candidates, targets, progress=False)
     base = study.problem(matrix)
@@ -97,7 +100,8 @@ def dissertation_grid_section(study: Study, time_limit: float, samples: int, tit
                  f"{100 * max(deviations['η']):.1f} points.")
     text = "\n\n".join([
         f"## {title}",
-        f"`{study.name}` on the target grid of Fig. 3.6c ({len(positions)} free positions × 8 "
+        f"`{study.name}` on the target grid of Fig. 3.6c, layout `{layout}` "
+        f"({len(positions)} free positions × 8 "
         f"orientations = {base.n_targets} samples), {base.n_candidates} candidates, k = 2, one "
         f"camera per location. bip with its defaults (gap 1e-4, time limit {time_limit:g} s); "
         f"η is the Monte-Carlo mean visibility (k = 2, {samples:,} samples, seed 0) of the "
@@ -151,7 +155,7 @@ def coarse_section(spacing: float, time_limit: float) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--time-limit", type=float, default=60.0)
-    parser.add_argument("--proof-limit", type=float, default=600.0,
+    parser.add_argument("--proof-limit", type=float, default=180.0,
                         help="time limit of the bip runs on the dissertation's grid")
     parser.add_argument("--samples", type=int, default=50_000,
                         help="Monte-Carlo samples per η")
@@ -164,18 +168,24 @@ def main() -> None:
     total = float(base.weights.sum())
     solve(base.replace(cameras=11), "lp")  # warm-up: HiGHS import and thread pool
     wide = camplan.load_study(ENVIRONMENTS / "room10_wide.yaml")
-    reproduced, wide_proven = dissertation_grid_section(
-        wide, args.proof_limit, args.samples,
-        "The dissertation's setting: Fig. 3.6c's grid, 120° cameras",
-        "This agreement is why `room10_wide` reads the dissertation's \"field of view of 60 "
-        "degrees\" as a half-angle (see the study file).")
-    literal, _ = dissertation_grid_section(
-        study, args.proof_limit, args.samples,
-        "The same grid with the literal 60° field of view (room10)",
-        "With half the field of view fewer samples can be seen twice, the LP bound leaves a "
-        "gap, and branch and bound needs thousands of nodes to close it: the nodes column, not "
-        "the model size, is what the seconds follow.")
-
+    sections, wide_proven = [], True
+    for layout, grid_name in (("interior", "Algorithm 1's grid rule"),
+                              ("cells", "the cell-centre reading")):
+        text, proven = dissertation_grid_section(
+            wide, args.proof_limit, args.samples,
+            f"Fig. 3.6c's grid by {grid_name}, 120° cameras",
+            "120° is a fit of the camera to the dissertation's numbers, not a reading the text "
+            "proves; `results/fov_reading.md` compares other fields of view on this table.",
+            layout)
+        sections.append(text)
+        wide_proven &= proven
+        text, _ = dissertation_grid_section(
+            study, args.proof_limit, args.samples,
+            f"The same grid ({grid_name}) with the literal 60° field of view (room10)",
+            "With half the field of view fewer samples can be seen twice, the LP bound leaves "
+            "a gap, and branch and bound needs thousands of nodes to close it: the nodes "
+            "column, not the model size, is what the seconds follow.", layout)
+        sections.append(text)
     def cell(result) -> tuple[str, str, str]:
         bound = "–" if result.bound is None else f"{result.bound / total:.4f}"
         fraction = f"{result.objective / total:.4f}"
@@ -208,14 +218,17 @@ def main() -> None:
     proven = sum(optimal)
     grid_note = (
         "Table 3.2 was solved \"using the same environment as in Figure 3.6c\": the target grid "
-        "of Algorithm 1's third iteration, here `camplan.evaluation.refinement_grid(study, 3)` "
-        "(the centre, then the 5 m and the 2.5 m cell centres, minus the one inside the "
-        "pillar). Fractions are samples seen at least twice / all samples.")
+        "of Algorithm 1's third iteration, `camplan.evaluation.refinement_grid(study, 3)` — "
+        "by Algorithm 1's own rule (a lattice through the centre at least one interval from "
+        "the walls) and by the earlier cell-centre reading (`layout=\"cells\"`: the centre, "
+        "then the 5 m and the 2.5 m cell centres, minus the one inside the pillar). The "
+        "dissertation gives neither count. Fractions are samples seen at least twice / all "
+        "samples.")
     body = "\n\n".join([
         "## Must show",
         f"- On the dissertation's setting bip proves the optimum for all of 8–11 cameras: "
         f"{'yes' if wide_proven else 'NO'} (seconds in the first table).",
-        grid_note, reproduced, literal,
+        grid_note, *sections,
         "## The study's 1 m grid (finer than the dissertation's)",
         f"room10: {base.n_targets} target samples (96 positions × 8 orientations; "
         f"{base.collapsed()[0].n_targets} distinct rows), {base.n_candidates} candidates (40 "

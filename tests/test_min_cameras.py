@@ -59,19 +59,35 @@ def test_refinement_stops_at_its_iteration_limit(room10):
     assert result.cameras is not None  # the best it found is still reported
 
 
-def test_refinement_drops_half_of_the_new_points_when_infeasible():
-    # Only two candidates, both on the west wall: k = 2 samples facing east are unreachable,
-    # so every refinement is infeasible until its new points are dropped.
+def _two_west_cameras_study():
+    """Only two candidates, both on the west wall, looking east; targets face west (toward
+    the cameras) or east (away from them) by ``orientation_offset_deg``."""
     spec = camplan.load_study(ROOT / "environments" / "square.yaml").spec
     mounts = [spec.mounts[0].model_copy(update={"kind": "points", "points": [
         [0.05, 3.0, 1.5], [0.05, 4.0, 1.5]], "yaw": [0.0], "yaw_reference": None})]
     targets = spec.targets.model_copy(update={"orientations": 1, "orientation_offset_deg": 180})
-    study = camplan.Study.from_spec(spec.model_copy(update={"mounts": mounts,
-                                                             "targets": targets}))
-    result = min_cameras_by_refinement(study, 0.99, solver="bip", samples=1_000,
-                                       max_iterations=3, k=1)
+    return camplan.Study.from_spec(spec.model_copy(update={"mounts": mounts,
+                                                            "targets": targets}))
+
+
+def test_refinement_drops_half_of_the_new_points_when_infeasible():
+    # k = 1: some new points are out of both cameras' view, so a refinement is infeasible
+    # until enough of its new points are dropped.
+    result = min_cameras_by_refinement(_two_west_cameras_study(), 0.99, solver="bip",
+                                       samples=1_000, max_iterations=3, k=1)
     assert any(step.dropped_positions > 0 for step in result.steps)
-    assert all(step.cameras is not None for step in result.steps)
+    feasible = [step for step in result.steps if step.cameras is not None]
+    assert feasible and result.cameras == feasible[-1].cameras
+
+
+def test_refinement_stops_with_failure_once_every_new_point_is_removed():
+    # Algorithm 1: "terminates when the target η_t is achieved or all the newly added grid
+    # points are removed" — with k = 3 and two candidates nothing is ever feasible, so the
+    # first solve already fails and nothing is refined after it.
+    result = min_cameras_by_refinement(_two_west_cameras_study(), 0.99, solver="bip",
+                                       samples=1_000, max_iterations=4, k=3)
+    assert not result.reached and result.cameras is None
+    assert [step.status for step in result.steps] == ["infeasible"]
 
 
 def test_fix_search_finds_the_smallest_m_that_reaches_the_target(room10):
@@ -85,17 +101,34 @@ def test_fix_search_finds_the_smallest_m_that_reaches_the_target(room10):
         assert etas[-1] < 0.6 and result.cameras == cameras[-2]
 
 
-def test_refinement_grid_is_algorithm_1s_nested_grids(room10):
-    first, second, third = (refinement_grid(room10, n) for n in (1, 2, 3))
-    assert len(first) == 1 and np.allclose(first[0], [4.95, 4.95], atol=0.06)
-    # centre + four 5 m cells; then sixteen 2.5 m cells minus the one inside the pillar
-    assert len(second) == 5 and len(third) == 20
+def test_refinement_grid_follows_algorithm_1s_interior_rule(room10):
+    grids = [refinement_grid(room10, n) for n in (1, 2, 3)]
+    first, second, third = grids
+    assert np.allclose(first, [[5.0, 5.0]])  # the middle of the environment
+    # the 3 × 3 and 7 × 7 lattices through it, less the points on or in the pillar
+    assert len(second) == 8 and len(third) == 45
     assert np.array_equal(third[: len(second)], second)  # each grid keeps the earlier ones
     assert len(np.unique(third, axis=0)) == len(third)
     assert room10.environment.floor_free(third, 1.5).all()
-    assert not any(np.allclose(p, [6.25, 3.75]) for p in third)  # inside the pillar
+    # "remains at least one interval away from the boundary": the points a refinement adds
+    # with spacing s are all at least s from the walls (cell centres would sit at s / 2)
+    walls = room10.environment.boundary.exterior
+    for spacing, grid, before in ((2.5, second, first), (1.25, third, second)):
+        added = grid[len(before):]
+        distance = shapely.distance(walls, shapely.points(added))
+        assert distance.min() == pytest.approx(spacing)
+        assert np.allclose((added - 5.0) / spacing, np.round((added - 5.0) / spacing))
     with pytest.raises(ValueError, match="iterations"):
         refinement_grid(room10, 0)
+    with pytest.raises(ValueError, match="layout"):
+        refinement_grid(room10, 2, layout="hexagonal")
+
+
+def test_refinement_grid_keeps_the_cell_centre_reading(room10):
+    first, second, third = (refinement_grid(room10, n, layout="cells") for n in (1, 2, 3))
+    # centre + four 5 m cells; then sixteen 2.5 m cells minus the one inside the pillar
+    assert len(first) == 1 and len(second) == 5 and len(third) == 20
+    assert not any(np.allclose(p, [6.25, 3.75]) for p in third)  # inside the pillar
 
 
 def test_bad_eta_target(room10):

@@ -1,14 +1,19 @@
 """The minimum number of cameras for a target mean visibility η_t (§3.4.1, Algorithm 1).
 
-* :func:`min_cameras_by_refinement` — MIN_CAM with target-grid refinement: start from one
-  central target position, solve MIN_CAM, measure η by Monte Carlo; while η < η_t halve the grid
-  spacing and add the new positions; when MIN_CAM becomes infeasible, drop half of the newly
-  added positions at random (seeded) and solve again.
+* :func:`min_cameras_by_refinement` — MIN_CAM with target-grid refinement, as Algorithm 1
+  states it: the target grid starts from one point in the middle of the environment and "grew
+  uniformly in density within the interior of the environment but remains at least one
+  interval away from the boundary" — a lattice through the central point whose spacing halves
+  each iteration, keeping only points at least one spacing from the boundary walls. When
+  MIN_CAM becomes infeasible, half of the newly added points are dropped at random (seeded)
+  and it is solved again; the iteration "terminates when the target η_t is achieved or all the
+  newly added grid points are removed" (then it reports failure with the last placement).
 * :func:`min_cameras_by_fix` — the FIX-based search: solve FIX_CAM on the study's grid for
   m = m_start, m_start − 1, … and stop when η falls below η_t; the answer is the last m that
   reached it.
 
-Both report every iteration (:class:`Step`).
+Both report every iteration (:class:`Step`). `refinement_grid` gives Algorithm 1's grids
+without dropping; ``layout="cells"`` keeps the earlier reading (cell centres of halving grids).
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import shapely
 
 from camplan.evaluation.monte_carlo import monte_carlo
 from camplan.problems import Problem
@@ -69,28 +75,73 @@ def _grid_positions(study: Study, spacing: float) -> np.ndarray:
 
 
 def _central_position(study: Study) -> np.ndarray:
-    """(1, 2) the free floor point nearest the boundary's centroid."""
-    centre = np.asarray(study.environment.boundary.centroid.coords[0])
+    """(1, 2) the boundary's centroid, or the free floor point nearest it when a person cannot
+    stand there."""
+    centre = np.asarray(study.environment.boundary.centroid.coords[0])[None, :]
+    if study.environment.floor_free(centre, float(study.spec.targets.height)).all():
+        return centre
     side = max(study.environment.bounds[2] - study.environment.bounds[0],
                study.environment.bounds[3] - study.environment.bounds[1])
     fine = _grid_positions(study, side / 100)
     return fine[[np.argmin(np.linalg.norm(fine - centre, axis=1))]]
 
 
-def refinement_grid(study: Study, iterations: int,
-                    initial_spacing: float | None = None) -> np.ndarray:
+def _interior_lattice(study: Study, spacing: float) -> np.ndarray:
+    """(P, 2) the lattice of step ``spacing`` through the central point, restricted to free
+    floor at least one ``spacing`` away from the boundary walls (Algorithm 1's rule)."""
+    centre = _central_position(study)[0]
+    xmin, ymin, xmax, ymax = study.environment.bounds
+    steps_x = np.arange(np.floor((xmin - centre[0]) / spacing),
+                        np.ceil((xmax - centre[0]) / spacing) + 1)
+    steps_y = np.arange(np.floor((ymin - centre[1]) / spacing),
+                        np.ceil((ymax - centre[1]) / spacing) + 1)
+    gx, gy = np.meshgrid(centre[0] + spacing * steps_x, centre[1] + spacing * steps_y,
+                         indexing="ij")
+    xy = np.column_stack([gx.ravel(), gy.ravel()])
+    boundary = study.environment.boundary
+    inside = shapely.contains_xy(boundary, xy[:, 0], xy[:, 1])
+    walls = shapely.distance(boundary.exterior, shapely.points(xy))
+    xy = xy[inside & (walls >= spacing * (1 - 1e-9))]
+    return xy[study.environment.floor_free(xy, float(study.spec.targets.height))]
+
+
+#: How Algorithm 1's grids are laid: its own rule, or the earlier cell-centre reading.
+LAYOUTS = ("interior", "cells")
+
+
+def _refined(study: Study, spacing: float, layout: str) -> np.ndarray:
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, not {layout!r}")
+    return _interior_lattice(study, spacing) if layout == "interior" else _grid_positions(
+        study, spacing)
+
+
+def _first_spacing(study: Study, initial_spacing: float | None, layout: str) -> float:
+    """The first refinement's spacing: the lattice's next step after the central point
+    (a quarter of the floor's larger side) for "interior", half of it for "cells"."""
+    xmin, ymin, xmax, ymax = study.environment.bounds
+    side = max(xmax - xmin, ymax - ymin)
+    return initial_spacing or (side / 4 if layout == "interior" else side / 2)
+
+
+def refinement_grid(study: Study, iterations: int, initial_spacing: float | None = None,
+                    layout: str = "interior") -> np.ndarray:
     """(P, 2) target floor positions (metres) of Algorithm 1's first ``iterations`` grids,
-    without dropping: the central position, then the cell centres of grids with spacing
-    ``initial_spacing`` (default: half the floor's larger side), halved each iteration.
-    ``refinement_grid(room10, 3)`` is the grid of the dissertation's Fig. 3.6c on which its
-    Table 3.2 was solved (centre + 5 m cells + 2.5 m cells: 20 free positions)."""
+    without dropping: the central point, then the refinements with spacing
+    ``initial_spacing`` halved each iteration, earlier points first.
+
+    ``layout="interior"`` (default) is Algorithm 1's rule: a lattice through the centre, at
+    least one interval from the walls — on room10 1, 8 and 45 positions (the 3 × 3 and 7 × 7
+    lattices of spacing 2.5 and 1.25 m, less the points on or in the pillar).
+    ``layout="cells"`` is the earlier reading, cell centres of halving grids (default first
+    spacing half the larger side): on room10 1, 5 and 20 positions. The dissertation states
+    neither count; its Table 3.2 was solved "using the same environment as in Figure 3.6c"."""
     if iterations < 1:
         raise ValueError(f"iterations must be at least 1, got {iterations}")
-    xmin, ymin, xmax, ymax = study.environment.bounds
-    spacing = initial_spacing or max(xmax - xmin, ymax - ymin) / 2
+    spacing = _first_spacing(study, initial_spacing, layout)
     grids = [_central_position(study)]
     for _ in range(iterations - 1):
-        grids.append(_grid_positions(study, spacing))
+        grids.append(_refined(study, spacing, layout))
         spacing /= 2
     _, first = np.unique(np.round(np.concatenate(grids), 6), axis=0, return_index=True)
     return np.concatenate(grids)[np.sort(first)]
@@ -118,33 +169,36 @@ def min_cameras_by_refinement(
     samples: int = 20_000,
     seed: int = 0,
     time_limit: float | None = 60.0,
+    layout: str = "interior",
     **solver_options: Any,
 ) -> MinCamerasResult:
     """Algorithm 1. ``initial_spacing`` (metres) is the first refinement's grid step (default:
-    half the floor's larger side); each iteration halves it. ``time_limit`` is per solve.
+    see `refinement_grid`, whose ``layout`` this shares); each refinement halves it. A
+    refinement that adds no point (an elongated floor, where the interior rule leaves no room)
+    is refined again, at most ``max_iterations`` times in all. ``time_limit`` is per solve.
     The Monte-Carlo estimate uses ``samples`` draws with ``seed``."""
     if not 0 < eta_target <= 1:
         raise ValueError("eta_target must lie in (0, 1]")
     k = study.requirement.k if k is None else k
     rng = np.random.default_rng(seed)
-    xmin, ymin, xmax, ymax = study.environment.bounds
-    spacing = initial_spacing or max(xmax - xmin, ymax - ymin) / 2
+    spacing = _first_spacing(study, initial_spacing, layout)
+    _refined(study, spacing, layout)  # an unknown layout fails before any solve
     kept = _central_position(study)
-    new = np.zeros((0, 2))
+    new, used_spacing = np.zeros((0, 2)), None
     outcome = MinCamerasResult("refinement", eta_target)
-    for iteration in range(max_iterations):
+    grids_laid = 1  # the central point is the first grid
+    while True:
         started = time.perf_counter()
         dropped = 0
         while True:
             positions = np.concatenate([kept, new])
             result, n_samples = _solve_min(study, positions, k, solver, time_limit, seed,
                                            solver_options)
-            if result is not None or len(new) == 0:
+            if result is not None or len(new) <= 1:
                 break
             keep = rng.permutation(len(new))[: len(new) // 2]  # drop half of the new points
             dropped += len(new) - len(keep)
             new = new[np.sort(keep)]
-        kept = positions
         eta = ci = None
         if result is not None:
             estimate = monte_carlo(study, result, samples=samples, seed=seed, k=k,
@@ -152,19 +206,22 @@ def min_cameras_by_refinement(
             eta, ci = estimate.eta, estimate.ci
             outcome.cameras, outcome.placement = int(result.chosen.size), result.chosen
             outcome.eta, outcome.ci = eta, ci
-        outcome.steps.append(Step(iteration, None if iteration == 0 else spacing * 2,
-                                  len(positions), n_samples, dropped,
-                                  None if result is None else int(result.chosen.size),
+        outcome.steps.append(Step(len(outcome.steps), used_spacing, len(positions), n_samples,
+                                  dropped, None if result is None else int(result.chosen.size),
                                   "infeasible" if result is None else result.status, eta, ci,
                                   time.perf_counter() - started))
-        if eta is not None and eta >= eta_target:
+        if result is None:
+            break  # infeasible with every new point removed: Algorithm 1 returns failure
+        if eta >= eta_target:
             outcome.reached = True
             break
-        # Refine: the next grid's positions that are not already in the sample set.
-        grid = _grid_positions(study, spacing)
-        spacing /= 2
+        kept = positions
         known = {tuple(p) for p in np.round(kept, 6)}
-        new = grid[[tuple(p) not in known for p in np.round(grid, 6)]]
+        new = np.zeros((0, 2))
+        while len(new) == 0 and grids_laid < max_iterations:
+            grid = _refined(study, spacing, layout)
+            used_spacing, spacing, grids_laid = spacing, spacing / 2, grids_laid + 1
+            new = grid[[tuple(p) not in known for p in np.round(grid, 6)]]
         if len(new) == 0:
             break
     return outcome
