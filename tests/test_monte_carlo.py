@@ -9,6 +9,7 @@ import pytest
 
 import camplan
 from camplan.evaluation import FinitePrior, HeightModel, monte_carlo, wilson_interval
+from camplan.targets import OcclusionSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -160,3 +161,30 @@ def test_wilson_interval():
     assert low < 0.5 < high and high - low == pytest.approx(0.192, abs=0.002)
     assert wilson_interval(0, 10)[0] == 0.0
     assert wilson_interval(10, 10)[1] == pytest.approx(1.0)
+
+
+def test_the_random_occluder_has_the_guaranteed_width_beta_not_beta_m(room10):
+    # One camera straight in front of one target (FinitePrior): only the random occluder can
+    # hide it. The occluder start is uniform over [0, Θ − β) and hides the camera's direction
+    # φ = Θ/2 when it starts in (φ − β, φ], so η = 1 − β / (Θ − β) = 0.857 for β = 22.5°,
+    # Θ = 180°. The discretization's wider β_m = 32.5° would give 1 − β_m / (Θ − β_m) = 0.780.
+    occlusion = OcclusionSpec(beta_deg=22.5, beta_m_deg=32.5)
+    targets = room10.spec.targets.model_copy(update={"occlusion": occlusion})
+    study = camplan.Study.from_spec(room10.spec.model_copy(update={"targets": targets}),
+                                    ROOT / "environments")
+    # the south-wall camera at x = 4.5 m looking 78.75° (into the room); the target 3 m along
+    # its optical axis faces back at it
+    candidates = study.candidates
+    camera = np.flatnonzero((np.abs(candidates.position[:, 0] - 4.5) < 1e-6)
+                            & (candidates.position[:, 1] < 0.1)
+                            & (np.abs(np.degrees(candidates.yaw) - 78.75) < 1e-6))
+    assert camera.size == 1
+    yaw = float(candidates.yaw[camera[0]])
+    xy = candidates.position[camera, :2] + 3.0 * np.array([[np.cos(yaw), np.sin(yaw)]])
+    target = FinitePrior(xy, np.array([yaw + np.pi]), np.ones(1))
+    unoccluded = monte_carlo(room10, camera, samples=1_000, seed=0, k=1, prior=target)
+    assert unoccluded.eta == 1.0
+    estimate = monte_carlo(study, camera, samples=40_000, seed=0, k=1, prior=target)
+    expected = 1 - 22.5 / (180 - 22.5)
+    assert estimate.ci[0] <= expected <= estimate.ci[1]
+    assert abs(estimate.eta - (1 - 32.5 / (180 - 32.5))) > 0.05

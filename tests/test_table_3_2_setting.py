@@ -1,4 +1,6 @@
-"""The dissertation's Table 3.2 setting (room10_wide on Algorithm 1's third target grid)."""
+"""Table 3.2's setting as camplan reconstructs it: room10_wide (120° cameras — a fit to the
+dissertation's numbers, see results/fov_reading.md) on Algorithm 1's third target grid in the
+cell-centre reading (20 positions; the dissertation states no count)."""
 
 from __future__ import annotations
 
@@ -21,12 +23,14 @@ DISSERTATION = {11: 0.99, 10: 0.98, 9: 0.97, 8: 0.96}
 @pytest.fixture(scope="module")
 def fig_3_6c_problem() -> Problem:
     study = camplan.load_study(ROOT / "environments" / "room10_wide.yaml")
-    targets = samples_at(study.spec.targets, refinement_grid(study, 3))
+    targets = samples_at(study.spec.targets, refinement_grid(study, 3, layout="cells"))
     matrix = visibility_matrix(study.environment, study.candidates, targets, progress=False)
     return study.problem(matrix)
 
 
-def test_the_grid_is_the_dissertations_size(fig_3_6c_problem):
+def test_the_cell_centre_grid_has_20_positions(fig_3_6c_problem):
+    # 20 free positions × 8 orientations: a property of this reading, not a number the
+    # dissertation gives
     assert fig_3_6c_problem.n_targets == 20 * 8
     assert fig_3_6c_problem.n_candidates == 40 * 8
 
