@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon
+from shapely.geometry import LineString, Polygon
 from shapely.geometry.polygon import orient
 
 from camplan.environment import Environment
@@ -167,6 +167,18 @@ def _sample_region(region: Polygon, free, method: str, spacing: float | None, co
     return xy[free(xy)]
 
 
+def _along_paths(paths: list, spacing: float) -> np.ndarray:
+    """(P, 2) points every ``spacing`` metres of arc length along each polyline, the first
+    half a spacing from its start."""
+    blocks = []
+    for path in paths:
+        line = LineString(path)
+        distances = np.arange(spacing / 2, line.length, spacing)
+        points = shapely.line_interpolate_point(line, distances)
+        blocks.append(shapely.get_coordinates(points).reshape(-1, 2))
+    return np.concatenate(blocks) if blocks else np.zeros((0, 2))
+
+
 def sample_targets(spec: TargetSpec, environment: Environment) -> TargetSamples:
     """Sample the target space of a study: positions (base sampling outside the regions, each
     region with its own density), × ``orientations`` × occluder starts.
@@ -180,6 +192,14 @@ def sample_targets(spec: TargetSpec, environment: Environment) -> TargetSamples:
     def free(xy: np.ndarray) -> np.ndarray:
         return environment.floor_free(xy, spec.height)
 
+    if sampling.method == "trajectory":
+        xy = _along_paths(sampling.paths, sampling.spacing)
+        inside = shapely.contains_xy(free_area, xy[:, 0], xy[:, 1])
+        xy = xy[inside][free(xy[inside])]
+        if len(xy) == 0:
+            raise StudyError("no point of the paths falls in free space",
+                             field="targets.sampling.paths")
+        return samples_at(spec, xy)
     regions = []
     for index, region in enumerate(spec.regions):
         where = f"targets.regions[{index}]"

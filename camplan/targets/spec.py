@@ -20,19 +20,28 @@ class SamplingSpec(_Strict):
     ``grid``: cell centres every ``spacing`` metres. ``random``: ``count`` uniform points.
     ``stratified``: ``count`` cells, one uniform point in each. ``systematic``: ``count`` cells,
     the same random offset in every cell. The random methods take ``seed``.
+    ``trajectory`` (the dissertation's Fig. 3.4d, where people keep to walkways): points every
+    ``spacing`` metres of arc length along each polyline of ``paths`` ([[x, y], ...] in
+    metres), the first half a spacing from the path's start, as grid cells are centred.
     """
 
-    method: Literal["grid", "random", "stratified", "systematic"] = "grid"
+    method: Literal["grid", "random", "stratified", "systematic", "trajectory"] = "grid"
     spacing: float | None = Field(None, gt=0)
     count: int | None = Field(None, ge=1)
     seed: int = 0
+    paths: list[list[tuple[float, float]]] | None = None
 
     @model_validator(mode="after")
     def _parameters(self) -> SamplingSpec:
-        if self.method == "grid" and self.spacing is None:
-            raise ValueError("grid sampling needs spacing (metres)")
-        if self.method != "grid" and self.count is None:
+        if self.method in ("grid", "trajectory") and self.spacing is None:
+            raise ValueError(f"{self.method} sampling needs spacing (metres)")
+        if self.method not in ("grid", "trajectory") and self.count is None:
             raise ValueError(f"{self.method} sampling needs count")
+        if self.method == "trajectory":
+            if not self.paths or any(len(path) < 2 for path in self.paths):
+                raise ValueError("trajectory sampling needs paths, each of at least 2 points")
+        elif self.paths is not None:
+            raise ValueError("paths apply to trajectory sampling only")
         return self
 
 
@@ -113,6 +122,8 @@ class TargetSpec(_Strict):
     def _one_threshold(self) -> TargetSpec:
         if self.traffic is not None and (self.sampling.method != "grid" or self.regions):
             raise ValueError("a traffic prior needs grid sampling without regions")
+        if self.sampling.method == "trajectory" and self.regions:
+            raise ValueError("regions apply to area sampling, not to trajectory sampling")
         given = [name for name in ("min_pixels", "dori", "min_density")
                  if getattr(self, name) is not None]
         if len(given) > 1:
