@@ -39,10 +39,9 @@ def test_points_every_spacing_along_each_path_outside_obstacles(room10):
 
 
 def test_paths_outside_the_room_give_a_one_line_error(room10):
-    study = _with_sampling(room10, method="trajectory", spacing=0.5,
-                           paths=[[[20.0, 20.0], [30.0, 20.0]]])
     with pytest.raises(StudyError, match=r"targets\.sampling\.paths"):
-        assert study.targets is None
+        _with_sampling(room10, method="trajectory", spacing=0.5,
+                       paths=[[[20.0, 20.0], [30.0, 20.0]]])
 
 
 @pytest.mark.parametrize(("sampling", "message"), [
