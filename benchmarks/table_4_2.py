@@ -131,9 +131,8 @@ def instance_table(problem: Problem, quick: bool, full_limit: float, bip_limit: 
             rows.append(["SDP, Clarabel, default options", "not run", "—",
                          f"order {size.order}: a dense {size.order * (size.order + 1) // 2:,}² "
                          f"KKT block (~{size.estimated_bytes / 1e9:.1f} GB, allowed) makes "
-                         "every interior-point iteration take minutes (an earlier run stopped "
-                         "at a 300 s limit after 361 s with the valid but useless bound "
-                         "441.9); use SCS"])
+                         "every interior-point iteration take minutes; not run here, use "
+                         "SCS"])
         if auto_cameras:
             run("clarabel_full", "SDP, Clarabel, full lift", slow_limit, backend="clarabel",
                 lift="all")
@@ -166,9 +165,8 @@ def options_table(problem: Problem, time_limit: float, all_products: bool) -> st
             if products == "all" and n > 100 and not all_products:
                 rows.append([lift_mode, products, size.order, f"{size.nonzeros:,}",
                              f"{size.estimated_bytes / 1e9:.2f}", "not run", "—",
-                             "SCS's setup alone takes minutes (an earlier run on a busy "
-                             "machine: 214 s and 593 s, bounds 167.4 and 265.4 at a 120 s "
-                             "limit); --all-products runs it"])
+                             "SCS's setup alone takes minutes; not run here, "
+                             "--all-products runs it"])
                 continue
             try:
                 (value, info), seconds = timed(sdp_bound, problem, lift=lift_mode,
