@@ -3,11 +3,12 @@
 The dissertation's run (k = 2, cameras at target height, no mutual occlusion) needed four
 cameras on the single central point (η 0.4743), eight on the first refinement (η 0.7776),
 and — after the next refinement was infeasible and half of its new points were dropped —
-eleven (η 0.9107). This script runs `min_cameras_by_refinement` on room10 (the text's literal
-60° field of view) and room10_wide (120°, the half-angle reading), each with Algorithm 1's own
-grid rule (``layout="interior"``: a lattice through the centre, at least one interval from the
-walls) and with the earlier cell-centre reading (``layout="cells"``), and lists every
-iteration. Writes ``results/fig_3_6.md``.
+eleven (η 0.9107). This script runs `min_cameras_by_refinement` on room10 with cameras of a 60° (the
+text's literal field of view), 90°, 110° and 120° (room10_wide, the half-angle reading)
+horizontal field of view, each with Algorithm 1's own grid rule (``layout="interior"``: a
+lattice through the centre, at least one interval from the walls) and with the earlier
+cell-centre reading (``layout="cells"``), and lists every iteration. Writes
+``results/fig_3_6.md``.
 
     python benchmarks/fig_3_6.py [--samples N] [--time-limit S]
 """
@@ -17,9 +18,9 @@ from __future__ import annotations
 import argparse
 import os
 
-from _report import ENVIRONMENTS, markdown_table, timed, write_result
+from _report import markdown_table, timed, write_result
+from fov_reading import room10_with_fov
 
-import camplan
 from camplan.evaluation import min_cameras_by_refinement
 
 #: Fig. 3.6 and its text: per iteration (target positions are not stated, cameras, η).
@@ -32,8 +33,9 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=60.0)
     args = parser.parse_args()
     rows, counts = [], {}
-    for name in ("room10", "room10_wide"):
-        study = camplan.load_study(ENVIRONMENTS / f"{name}.yaml")
+    for fov in (60.0, 90.0, 110.0, 120.0):
+        study = room10_with_fov(fov)
+        name = f"{fov:g}°"
         for layout in ("interior", "cells"):
             result, seconds = timed(min_cameras_by_refinement, study, 0.90, solver="bip",
                                     time_limit=args.time_limit, samples=args.samples,
@@ -56,7 +58,7 @@ def main() -> None:
         f"{os.getloadavg()[0]:.1f}.",
         f"Dissertation (Fig. 3.6 and §3.5.1): {diss} cameras; its third grid was infeasible "
         "at first and half of the new points were dropped.",
-        markdown_table(["study", "grid rule", "iteration", "spacing (m)", "target positions",
+        markdown_table(["room10, hfov", "grid rule", "iteration", "spacing (m)", "target positions",
                         "dropped", "cameras", "status", "η"], rows),
         "Camera counts per iteration: " + "; ".join(
             f"{name}, {layout}: {' → '.join(map(str, sequence))}"

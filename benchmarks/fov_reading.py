@@ -85,8 +85,9 @@ def main() -> None:
         "Closest fit: " + "; ".join(
             f"{layout} grid — fraction {fraction}°, η {eta}°"
             for layout, (fraction, eta) in best.items()) + ". Table 3.2 alone does not single "
-        "out one field of view; `results/fig_3_9.md` (k = 2) and `results/fig_3_6.md` "
-        "(Algorithm 1's camera counts) are the other evidence for 120°.",
+        "out one field of view. The other evidence: `results/fig_3_6.md` (Algorithm 1's "
+        "camera counts for each of these fields of view) and `results/fig_3_9.md` (run with "
+        "60° and 120° only).",
     ])
     write_result("fov_reading.md", "Table 3.2 under different fields of view", body, __file__)
 
