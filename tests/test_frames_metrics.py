@@ -11,7 +11,14 @@ from hypothesis import strategies as st
 from shapely.geometry import box
 
 from camplan.errors import StudyError
-from camplan.frames.metrics import METRICS, resolution_form, satisfaction, total
+from camplan.frames.metrics import (
+    METRICS,
+    discount,
+    overlap_areas,
+    resolution_form,
+    satisfaction,
+    total,
+)
 from camplan.frames.model import Frame, Requests
 
 coordinate = st.floats(-10, 10, allow_nan=False)
@@ -66,8 +73,7 @@ def test_every_metric_matches_its_equation(instance, metric, b):
 def test_resolution_form_reproduces_the_total(instance, metric, b):
     requests, frames = instance
     k, z_eff, b_eff = resolution_form(requests, metric, b)
-    from camplan.frames.metrics import _discount, overlap_areas
-    form = (overlap_areas(requests, frames) * k * _discount(z_eff, frames[:, 2:3], b_eff)).sum(1)
+    form = (overlap_areas(requests, frames) * k * discount(z_eff, frames[:, 2:3], b_eff)).sum(1)
     np.testing.assert_allclose(form, total(requests, frames, metric, b), atol=1e-12)
 
 

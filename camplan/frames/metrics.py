@@ -31,6 +31,7 @@ __all__ = [
     "METRICS",
     "check_metric",
     "check_weights",
+    "discount",
     "overlap_areas",
     "resolution_form",
     "satisfaction",
@@ -92,7 +93,7 @@ def overlap_areas(requests: Requests, frames, aspect=(4.0, 3.0)) -> np.ndarray:
     return np.maximum(wx, 0.0) * np.maximum(wy, 0.0)
 
 
-def _discount(z_request: np.ndarray, z_frame: np.ndarray, b: float) -> np.ndarray:
+def discount(z_request: np.ndarray, z_frame: np.ndarray, b: float) -> np.ndarray:
     """min((z_i / z)^b, 1); for b = inf, 1 where z ≤ z_i and 0 elsewhere."""
     ratio = z_request / z_frame
     if math.isinf(b):
@@ -132,7 +133,7 @@ def satisfaction(requests: Requests, frames, metric: str = "giom", b: float = 1.
         return inter / (area_r + area_c - inter)
     if metric == "iom":
         return inter / np.maximum(area_c, area_r)
-    s = inter / area_r * _discount(requests.z, frames[:, 2:3], b)
+    s = inter / area_r * discount(requests.z, frames[:, 2:3], b)
     return s * requests.u if metric == "crr" else s
 
 
