@@ -1,0 +1,182 @@
+"""Exact frame selection with continuous pan/tilt and discrete zoom: plateau vertex traversal.
+
+Problem (001 §4.2, 000 §4.4.2): maximise s(x, y, z) = Σ_i w_i s_i over the reachable box of
+centres and the m zoom levels. By the virtual-corner lemma (001 Lemma 1, 000 Lemma 6, with
+the range boundary added — see `_plateau`) the optimum is centred at a candidate (x̃, ỹ): x̃ a
+concave plateau edge or a pan bound, ỹ likewise. PVT / "virtual corner traversal" walks, for
+each zoom level and each candidate x̃, the 4n sorted horizontal plateau edges once: along the
+line x = x̃ the total is piecewise linear in y, s(ỹ) = ỹ·Σ c σ − Σ c σ b over the ramp points
+b ≤ ỹ, so one pass gives it at every candidate ỹ — O(n) per line, O(n²m) in all.
+
+What this implementation adds, keeping the answer exact: every line x = x̃ gets the upper bound
+U(x̃) = Σ_i k_i · ox_i(x̃) · min(H, h_i) (the best any y could do; O(n log n) for all lines by
+one sorted prefix sum), lines and zoom levels are visited in decreasing U and the traversal
+stops once U ≤ the best value found. The worst case stays O(n²m); clustered requests (the
+seeds' generator) prune most lines. The line walk is compiled with numba.
+
+Metrics iom, giom and crr (sums of plateaus). IoU satisfies the same lemma but is not
+piecewise linear, so for IoU this falls back to evaluating all candidates (`brute_corners`,
+O(n³m)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from camplan import interrupt
+from camplan.errors import StudyError
+from camplan.frames._plateau import candidate_axes
+from camplan.frames.brute import brute_corners
+from camplan.frames.metrics import check_metric, discount, resolution_form, total
+from camplan.frames.model import Camera, Frame, Requests, Solution
+
+__all__ = ["METHODS", "corners"]
+
+_SIGNS = np.array([1.0, -1.0, -1.0, 1.0])
+#: Cells per axis of the coarse upper-bound table (pruning only; any value stays exact).
+_CELLS = 64
+
+
+@njit(cache=True, nogil=True)
+def _walk_lines(order, xs, bound, k, rx0, rx1, half_w, yb, ysig, yreq, ys, best):
+    """Visit the lines x = xs[order[t]] while their bound beats ``best``; walk each in y.
+
+    ``yb`` are the sorted horizontal ramp points (4n) with signs ``ysig`` and requests
+    ``yreq``; ``ys`` the sorted candidate centres. Returns (best, x, y, evaluations).
+    """
+    n = k.size
+    c = np.empty(n)
+    best_x, best_y, evaluations = np.nan, np.nan, 0
+    for t in range(order.size):
+        j = order[t]
+        if bound[j] <= best:
+            break
+        x = xs[j]
+        for i in range(n):
+            overlap = min(x + half_w, rx1[i]) - max(x - half_w, rx0[i])
+            c[i] = k[i] * overlap if overlap > 0.0 else 0.0
+        p, slope, offset = 0, 0.0, 0.0
+        for q in range(ys.size):
+            y = ys[q]
+            while p < yb.size and yb[p] <= y:
+                weight = c[yreq[p]] * ysig[p]
+                slope += weight
+                offset += weight * yb[p]
+                p += 1
+            value = y * slope - offset
+            evaluations += 1
+            if value > best:
+                best, best_x, best_y = value, x, y
+    return best, best_x, best_y, evaluations
+
+
+def _ramp_points(low, high, half):
+    """Sorted ramp points (4n,) of the overlap length on one axis, with signs and requests."""
+    points = np.column_stack([low - half, low + half, high - half, high + half]).ravel()
+    signs = np.tile(_SIGNS, low.size)
+    owner = np.repeat(np.arange(low.size), 4)
+    order = np.argsort(points, kind="stable")
+    return points[order], signs[order], owner[order]
+
+
+def _line_bounds(xs, k_height, rx0, rx1, half_w):
+    """U(x) = Σ_i k_height_i · ox_i(x) at every x in xs, by one sorted prefix sum."""
+    points, signs, owner = _ramp_points(rx0, rx1, half_w)
+    weight = k_height[owner] * signs
+    slope = np.concatenate([[0.0], np.cumsum(weight)])
+    offset = np.concatenate([[0.0], np.cumsum(weight * points)])
+    at = np.searchsorted(points, xs, side="right")
+    return np.maximum(xs * slope[at] - offset[at], 0.0)
+
+
+@njit(cache=True, nogil=True)
+def _max_overlap(lo, hi, r0, r1, half):
+    """Max over centres in [lo, hi] of the overlap length of a frame of half-extent ``half``
+    with [r0, r1]: the trapezoid's top when the interval meets it, else the nearer end."""
+    top_lo, top_hi = min(r0 + half, r1 - half), max(r0 + half, r1 - half)
+    if lo <= top_hi and hi >= top_lo:
+        return min(2.0 * half, r1 - r0)
+    x = hi if hi < top_lo else lo
+    return max(min(x + half, r1) - max(x - half, r0), 0.0)
+
+
+@njit(cache=True, nogil=True)
+def _cell_bounds(x_lo, x_hi, rx0, rx1, half_w, y_lo, y_hi, ry0, ry1, half_h, k):
+    """cell[p, q] = Σ_i k_i · max_{x ∈ strip p} ox_i · max_{y ∈ strip q} oy_i  (≥ any value
+    of a frame centred in the cell); only the cells a request reaches are touched."""
+    cell = np.zeros((x_lo.size, y_lo.size))
+    mx, my = np.empty(x_lo.size), np.empty(y_lo.size)
+    for i in range(k.size):
+        if k[i] == 0.0:
+            continue
+        for p in range(x_lo.size):
+            mx[p] = k[i] * _max_overlap(x_lo[p], x_hi[p], rx0[i], rx1[i], half_w)
+        for q in range(y_lo.size):
+            my[q] = _max_overlap(y_lo[q], y_hi[q], ry0[i], ry1[i], half_h)
+        for p in range(x_lo.size):
+            if mx[p] > 0.0:
+                for q in range(y_lo.size):
+                    cell[p, q] += mx[p] * my[q]
+    return cell
+
+
+def _strips(values: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split sorted ``values`` into ≤ count runs: (strip of each value, run lows, run highs)."""
+    label = (np.arange(values.size) * count) // values.size
+    first = np.diff(label, prepend=-1) != 0
+    starts = np.flatnonzero(first)
+    ends = np.append(starts[1:], values.size) - 1
+    return np.cumsum(first) - 1, values[starts], values[ends]
+
+
+def _level(requests, camera, z, k, origin):
+    """Everything the line walk needs at one zoom level (coordinates relative to origin).
+
+    Each line's bound is the smaller of U(x̃) and a cell bound: centres are cut into ≤ 64 × 64
+    cells and cell (p, q) gets Σ_i k_i · max_p ox_i · max_q oy_i (`_cell_bounds`).
+    """
+    xs, ys = candidate_axes(requests, camera, z)
+    half_w, half_h = 0.5 * camera.aspect[0] * z, 0.5 * camera.aspect[1] * z
+    rx0, rx1 = requests.x0 - origin[0], requests.x1 - origin[0]
+    ry0, ry1 = requests.y0 - origin[1], requests.y1 - origin[1]
+    xs, ys = xs - origin[0], ys - origin[1]
+    height = np.minimum(2 * half_h, ry1 - ry0)
+    bound = _line_bounds(xs, k * height, rx0, rx1, half_w)
+    strip, x_lo, x_hi = _strips(xs, _CELLS)
+    _, y_lo, y_hi = _strips(ys, _CELLS)
+    cell = _cell_bounds(x_lo, x_hi, rx0, rx1, half_w, y_lo, y_hi, ry0, ry1, half_h, k)
+    bound = np.minimum(bound, cell.max(axis=1)[strip])
+    yb, ysig, yreq = _ramp_points(ry0, ry1, half_h)
+    return dict(order=np.argsort(-bound, kind="stable"), xs=xs, bound=bound, k=k, rx0=rx0,
+                rx1=rx1, half_w=half_w, yb=yb, ysig=ysig, yreq=yreq, ys=ys)
+
+
+def corners(requests: Requests, camera: Camera, *, metric: str = "giom", b: float = 1.0,
+            weights: np.ndarray | None = None) -> Solution:
+    """Exact best frame for a camera with zoom levels (plateau vertex traversal, O(n²m))."""
+    if not camera.discrete:
+        raise StudyError("corners needs zoom_levels; for a continuous zoom range use bvc, "
+                         "vc-ic or vc-ic-ds", field="camera.zoom")
+    if check_metric(metric, b) and metric == "iou":
+        return brute_corners(requests, camera, metric=metric, b=b, weights=weights)
+    coefficient, z_eff, b_eff = resolution_form(requests, metric, b, weights, camera.aspect)
+    origin = (camera.pan[0], camera.tilt[0])
+    levels = []
+    for z in camera.zoom_levels:
+        k = coefficient * discount(z_eff, np.float64(z), b_eff)
+        levels.append((z, _level(requests, camera, z, k, origin)))
+    levels.sort(key=lambda item: -item[1]["bound"].max())
+    best, best_frame, evaluations = -np.inf, None, 0
+    for z, level in levels:
+        interrupt.check()
+        found, x, y, count = _walk_lines(best=best, **level)
+        evaluations += count
+        if found > best:
+            best, best_frame = found, (x + origin[0], y + origin[1], z)
+    frame = camera.clip(best_frame)  # only rounding can move it
+    value = float(total(requests, [frame], metric, b, weights, camera.aspect)[0])
+    return Solution(Frame(*frame), value, 0.0, evaluations)
+
+
+METHODS = {"corners": corners}
