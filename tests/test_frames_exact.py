@@ -1,0 +1,167 @@
+"""Every exact frame-selection algorithm equals brute force (000 §4.4, 001 §4.1–4.2).
+
+Instances come from hypothesis on a half-unit lattice, so identical, nested and touching
+requests, requests on the range boundary and degenerate (zero-width) ranges are common; n is
+small so that brute force is cheap. In all ≥ 1,000 random instances.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from camplan.errors import StudyError
+from camplan.frames.brute import brute, brute_corners, grid_axes
+from camplan.frames.corners import corners
+from camplan.frames.grid import grid, grid_values
+from camplan.frames.metrics import total
+from camplan.frames.model import Camera, Requests
+from camplan.frames.zoom import METHODS as ZOOM_METHODS
+
+half = st.integers(-12, 12).map(lambda v: 0.5 * v)
+length = st.integers(1, 10).map(lambda v: 0.5 * v)
+SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@st.composite
+def requests_(draw, max_n: int = 5):
+    n = draw(st.integers(1, max_n))
+    rects = []
+    for _ in range(n):
+        if rects and draw(st.booleans()) and draw(st.booleans()):
+            x0, y0, x1, y1 = draw(st.sampled_from(rects))  # identical or nested in one
+            if draw(st.booleans()):
+                x1, y1 = x0 + 0.5 * (x1 - x0), y0 + 0.5 * (y1 - y0)
+        else:
+            x0, y0 = draw(half), draw(half)
+            x1, y1 = x0 + draw(length), y0 + draw(length)
+        rects.append((x0, y0, x1, y1))
+    z = [draw(length) for _ in range(n)]
+    u = [draw(st.sampled_from([0.0, 0.5, 1.0, 2.0])) for _ in range(n)]
+    weights = draw(st.none() | st.lists(st.sampled_from([0.0, 0.25, 1.0, 3.0]),
+                                        min_size=n, max_size=n))
+    return Requests.from_rects(rects, z=z, u=u), weights
+
+
+@st.composite
+def cameras(draw, discrete: bool):
+    x0, y0 = draw(half), draw(half)
+    pan = (x0, x0 + draw(st.sampled_from([0.0, 0.5, 2.0, 5.0])))
+    tilt = (y0, y0 + draw(st.sampled_from([0.0, 0.5, 2.0, 5.0])))
+    if discrete:
+        levels = draw(st.lists(length, min_size=1, max_size=3, unique=True))
+        return Camera(pan=pan, tilt=tilt, zoom_levels=tuple(levels))
+    low = draw(length)
+    return Camera(pan=pan, tilt=tilt, zoom=(low, low + draw(st.sampled_from([0.0, 0.5, 2.0]))))
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * (1.0 + abs(b))
+
+
+def _check(solution, requests, camera, metric, b, weights):
+    assert camera.contains(solution.frame)
+    value = total(requests, [solution.frame], metric, b, weights, camera.aspect)[0]
+    assert solution.value == pytest.approx(value, rel=1e-12, abs=1e-12)
+
+
+@settings(max_examples=400, **SETTINGS)
+@given(requests_(), cameras(discrete=True), st.sampled_from(["giom", "iom", "crr"]),
+       st.sampled_from([1.0, 2.0, 0.5, math.inf]))
+def test_corners_equals_brute_force_at_the_corners_and_on_a_fine_grid(instance, camera,
+                                                                      metric, b):
+    requests, weights = instance
+    exact = corners(requests, camera, metric=metric, b=b, weights=weights)
+    _check(exact, requests, camera, metric, b, weights)
+    at_corners = brute_corners(requests, camera, metric=metric, b=b, weights=weights)
+    assert _close(exact.value, at_corners.value)
+    on_grid = brute(requests, camera, metric=metric, b=b, weights=weights, nx=41, ny=41)
+    # the lemma: no point of a fine grid beats the best virtual corner
+    assert on_grid.value <= exact.value + 1e-9 * (1 + exact.value)
+    by_tables = grid(requests, camera, metric=metric, b=b, weights=weights, nx=41, ny=41)
+    assert _close(by_tables.value, on_grid.value)
+
+
+@settings(max_examples=150, **SETTINGS)
+@given(requests_(), cameras(discrete=True))
+def test_iou_optimum_is_at_a_virtual_corner_too(instance, camera):
+    requests, weights = instance
+    at_corners = brute_corners(requests, camera, metric="iou", weights=weights)
+    assert _close(corners(requests, camera, metric="iou", weights=weights).value,
+                  at_corners.value)
+    on_grid = brute(requests, camera, metric="iou", weights=weights, nx=41, ny=41)
+    assert on_grid.value <= at_corners.value + 1e-9 * (1 + at_corners.value)
+
+
+@settings(max_examples=150, **SETTINGS)
+@given(requests_(), cameras(discrete=True), st.sampled_from(["giom", "iom", "crr"]))
+def test_summed_area_tables_equal_direct_evaluation_everywhere(instance, camera, metric):
+    requests, weights = instance
+    xs, ys = grid_axes(camera, 9, 7)
+    for z in camera.zoom_levels:
+        table = grid_values(requests, camera, xs, ys, z, metric=metric, weights=weights)
+        gx, gy = np.meshgrid(xs, ys, indexing="ij")
+        frames = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)])
+        direct = total(requests, frames, metric, 1.0, weights).reshape(table.shape)
+        np.testing.assert_allclose(table, direct, rtol=1e-9, atol=1e-9)
+
+
+@settings(max_examples=300, **SETTINGS)
+@given(requests_(max_n=4), cameras(discrete=False), st.sampled_from(["giom", "iom", "crr"]),
+       st.sampled_from([1.0, 2.0, 3.0, math.inf]))
+def test_continuous_zoom_algorithms_agree_and_beat_every_discretisation(instance, camera,
+                                                                       metric, b):
+    requests, weights = instance
+    kwargs = dict(metric=metric, b=b, weights=weights)
+    results = {name: method(requests, camera, **kwargs) for name, method in ZOOM_METHODS.items()}
+    best = results["vc-ic-ds"]
+    for solution in results.values():
+        _check(solution, requests, camera, metric, b, weights)
+        assert _close(solution.value, best.value)
+    levels = (*np.linspace(*camera.zoom, 9), best.frame.z)
+    sampled = Camera(pan=camera.pan, tilt=camera.tilt, zoom_levels=levels)
+    discrete = corners(requests, sampled, **kwargs)
+    assert discrete.value <= best.value + 1e-9 * (1 + best.value)
+    # at z* itself the plateau-vertex optimum is the continuous optimum
+    at_z = corners(requests, Camera(pan=camera.pan, tilt=camera.tilt,
+                                    zoom_levels=(best.frame.z,)), **kwargs)
+    assert _close(at_z.value, best.value)
+    on_grid = brute(requests, camera, nx=15, ny=15, nz=15, **kwargs)
+    assert on_grid.value <= best.value + 1e-9 * (1 + best.value)
+
+
+def test_degenerate_cases_by_hand():
+    camera = Camera(pan=(0, 10), tilt=(0, 5), zoom_levels=(1.0, 2.0))
+    one = Requests.from_frames([[3, 2, 1]])
+    assert corners(one, camera).frame == (3, 2, 1) and corners(one, camera).value == 1.0
+    same = Requests.from_frames([[3, 2, 1]] * 4)
+    assert corners(same, camera).value == pytest.approx(4.0)
+    # a request beyond the pan range: the frame stops at the boundary, the corner lemma holds
+    edge = Requests.from_frames([[12, 2, 1]])
+    solution = corners(edge, camera)
+    assert solution.frame.x == 10 and camera.contains(solution.frame)
+    continuous = Camera(pan=(0, 10), tilt=(0, 5), zoom=(0.5, 3))
+    for method in ZOOM_METHODS.values():
+        assert method(one, continuous).value == pytest.approx(1.0)
+        assert method(edge, continuous).frame.x == pytest.approx(10)
+
+
+def test_unsupported_combinations_are_one_line_errors():
+    requests = Requests.from_frames([[0, 0, 1]])
+    discrete = Camera(pan=(0, 1), tilt=(0, 1), zoom_levels=(1.0,))
+    continuous = Camera(pan=(0, 1), tilt=(0, 1), zoom=(1, 2))
+    cases = [
+        (lambda: corners(requests, continuous), "camera.zoom: corners needs zoom_levels"),
+        (lambda: ZOOM_METHODS["bvc"](requests, discrete), "camera.zoom_levels:"),
+        (lambda: ZOOM_METHODS["vc-ic"](requests, continuous, b=1.5), "b: the continuous"),
+        (lambda: ZOOM_METHODS["vc-ic-ds"](requests, continuous, metric="iou"), "metric: iou"),
+        (lambda: grid(requests, discrete, metric="iou"), "metric: iou"),
+    ]
+    for call, message in cases:
+        with pytest.raises(StudyError) as error:
+            call()
+        assert str(error.value).startswith(message)
