@@ -55,22 +55,59 @@ def _stationary(g, b, b_inf, zl, zr, out):
         c[2] += (2.0 - b) * g[2]
         c[ib + 1] += g[4]
         c[ib + 2] += 2.0 * g[5]
-    scale = np.max(np.abs(c))
-    if scale == 0.0:
-        return 0
-    top = degree
-    while top > 0 and abs(c[top]) <= 1e-13 * scale:
-        top -= 1
-    if top == 0:
-        return 0
-    highest_first = c[top::-1].astype(np.complex128)
-    roots = np.roots(highest_first)
-    count = 0
-    for r in roots:
-        if abs(r.imag) <= 1e-9 * max(1.0, abs(r.real)) and zl < r.real < zr:
-            out[count] = r.real
-            count += 1
-    return count
+    return _real_roots(c, degree, zl, zr, out)
+
+
+@njit(cache=True, nogil=True)
+def _horner(c, level, z):
+    """The level-th derivative of Σ_j c[j] z^j at z."""
+    v = 0.0
+    for j in range(c.size - 1, level - 1, -1):
+        factor = 1.0
+        for t in range(j - level + 1, j + 1):
+            factor *= t
+        v = v * z + c[j] * factor
+    return v
+
+
+@njit(cache=True, nogil=True)
+def _real_roots(c, degree, zl, zr, out):
+    """All real roots in (zl, zr) of Σ_j c[j] z^j, by bisection on monotone pieces.
+
+    The (level + 1)-th derivative's roots cut [zl, zr] into pieces on which the level-th is
+    monotone, so each sign change brackets exactly one root; from the linear derivative down
+    to the polynomial itself. Returns the count written to ``out``.
+    """
+    points = np.empty(degree + 2)
+    points[0], points[1] = zl, zr
+    count = 2
+    found = np.empty(degree + 2)
+    for level in range(degree - 1, -1, -1):
+        roots = 0
+        for piece in range(count - 1):
+            a, b = points[piece], points[piece + 1]
+            fa, fb = _horner(c, level, a), _horner(c, level, b)
+            if fa == 0.0 or fb == 0.0 or (fa < 0.0) == (fb < 0.0):
+                continue
+            for _ in range(200):
+                m = 0.5 * (a + b)
+                if m <= a or m >= b:
+                    break
+                fm = _horner(c, level, m)
+                if (fm < 0.0) == (fa < 0.0):
+                    a, fa = m, fm
+                else:
+                    b = m
+            found[roots] = 0.5 * (a + b)
+            roots += 1
+        points[0] = zl
+        for r in range(roots):
+            points[1 + r] = found[r]
+        points[1 + roots] = zr
+        count = roots + 2
+    for r in range(count - 2):
+        out[r] = points[1 + r]
+    return count - 2
 
 
 @njit(cache=True, nogil=True)
@@ -155,86 +192,124 @@ def _events(mode, ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, ze, zlo, zhi,
 
 
 @njit(cache=True, nogil=True)
-def sweep_families(mode, xa, xs0, xs1, ya, ys0, ys1, rx0, rx1, ry0, ry1, k, ze, b, b_inf,
-                   pan, tilt, zmin, zmax, xe, xo, ye, yo, zs, zo, best):
-    """Best (value, x, y, z, evaluations) over all families (x anchor × y anchor)."""
+def _domain(e, s0, s1, bounds, zlo, zhi):
+    """The z's of [zlo, zhi] for which the family's centre e + (s0 + s1)/2·z is in bounds."""
+    c = 0.5 * (s0 + s1)
+    if c != 0.0:
+        z1, z2 = (bounds[0] - e) / c, (bounds[1] - e) / c
+        zlo, zhi = max(zlo, min(z1, z2)), min(zhi, max(z1, z2))
+    return zlo, zhi
+
+
+@njit(cache=True, nogil=True)
+def _family_bound(ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, k, ze, b, b_inf, zlo, zhi):
+    """Upper bound of a family: its frames are nested and grow with z, and every discount
+    falls with z, so Σ_i k_i · A(r_i ∩ frame(zhi)) · min((z_i / zlo)^b, 1) bounds s(z)."""
+    total = 0.0
+    x0, x1 = ex + sx0 * zhi, ex + sx1 * zhi
+    y0, y1 = ey + sy0 * zhi, ey + sy1 * zhi
+    for i in range(k.size):
+        wx = min(x1, rx1[i]) - max(x0, rx0[i])
+        wy = min(y1, ry1[i]) - max(y0, ry0[i])
+        if wx > 0.0 and wy > 0.0:
+            if zlo <= ze[i]:
+                d = 1.0
+            else:
+                d = 0.0 if b_inf else (ze[i] / zlo) ** b
+            total += k[i] * wx * wy * d
+    return total
+
+
+@njit(cache=True, nogil=True)
+def sweep_families(mode, prune, xa, xs0, xs1, ya, ys0, ys1, rx0, rx1, ry0, ry1, k, ze, b,
+                   b_inf, pan, tilt, zmin, zmax, xe, xo, ye, yo, zs, zo, best):
+    """Best (value, x, y, z, evaluations) over all families (x anchor × y anchor).
+
+    With ``prune`` the families are visited in decreasing `_family_bound` and the visit stops
+    once the bound cannot beat the best value (exact either way).
+    """
     n = k.size
+    families = xa.size * ya.size
+    lows, highs, bounds = np.empty(families), np.empty(families), np.empty(families)
+    for f in range(families):
+        ax, ay = f // ya.size, f % ya.size
+        zlo, zhi = _domain(xa[ax], xs0[ax], xs1[ax], pan, zmin, zmax)
+        zlo, zhi = _domain(ya[ay], ys0[ay], ys1[ay], tilt, zlo, zhi)
+        lows[f], highs[f] = zlo, zhi
+        if zlo > zhi:
+            bounds[f] = -np.inf
+        elif prune:
+            bounds[f] = _family_bound(xa[ax], xs0[ax], xs1[ax], ya[ay], ys0[ay], ys1[ay],
+                                      rx0, rx1, ry0, ry1, k, ze, b, b_inf, zlo, zhi)
+        else:
+            bounds[f] = np.inf
+    order = np.argsort(-bounds, kind="mergesort")
     zeb = ze ** b if not b_inf else np.zeros(n)
     part = np.zeros((n, 3))
     full = np.zeros(n, dtype=np.bool_)
     g = np.zeros(6)
-    roots = np.empty(8)
+    roots = np.empty(3 if b_inf else int(b) + 3)
     best_x = best_y = best_z = np.nan
     evaluations = 0
-    for ax in range(xa.size):
+    for f in order:
+        if bounds[f] == -np.inf or bounds[f] <= best:
+            break
+        ax, ay = f // ya.size, f % ya.size
         ex, sx0, sx1 = xa[ax], xs0[ax], xs1[ax]
-        cx = 0.5 * (sx0 + sx1)
-        xlo, xhi = zmin, zmax
-        if cx != 0.0:
-            z1, z2 = (pan[0] - ex) / cx, (pan[1] - ex) / cx
-            xlo, xhi = max(zmin, min(z1, z2)), min(zmax, max(z1, z2))
-        if xlo > xhi:
-            continue
-        for ay in range(ya.size):
-            ey, sy0, sy1 = ya[ay], ys0[ay], ys1[ay]
-            cy = 0.5 * (sy0 + sy1)
-            zlo, zhi = xlo, xhi
-            if cy != 0.0:
-                z1, z2 = (tilt[0] - ey) / cy, (tilt[1] - ey) / cy
-                zlo, zhi = max(zlo, min(z1, z2)), min(zhi, max(z1, z2))
-            if zlo > zhi:
-                continue
-            ez, eo = _events(mode, ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, ze,
-                             zlo, zhi, xe, xo, ye, yo, zs, zo)
-            p = 0
-            z_cur = zlo
-            z_next = min(ez[0], zhi) if ez.size > 0 else zhi
-            start = 0
-            recompute_all = True
-            while True:
-                zm = 0.5 * (z_cur + z_next)
-                if recompute_all or mode == 0:
-                    g[:] = 0.0
-                    first, last = 0, n
-                else:
-                    first, last = start, p
-                for t in range(first, last):
-                    i = t if (recompute_all or mode == 0) else eo[t]
-                    if not (recompute_all or mode == 0):
-                        w = 3 if full[i] else 0
-                        g[w], g[w + 1], g[w + 2] = (g[w] - part[i, 0], g[w + 1] - part[i, 1],
-                                                    g[w + 2] - part[i, 2])
-                    px, qx = _piece(ex, sx0, sx1, rx0[i], rx1[i], zm)
-                    py, qy = _piece(ey, sy0, sy1, ry0[i], ry1[i], zm)
-                    full[i] = zm <= ze[i]
-                    scale = k[i] if full[i] else (0.0 if b_inf else k[i] * zeb[i])
-                    part[i, 0] = scale * px * py
-                    part[i, 1] = scale * (px * qy + qx * py)
-                    part[i, 2] = scale * qx * qy
+        ey, sy0, sy1 = ya[ay], ys0[ay], ys1[ay]
+        cx, cy = 0.5 * (sx0 + sx1), 0.5 * (sy0 + sy1)
+        zlo, zhi = lows[f], highs[f]
+        ez, eo = _events(mode, ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, ze,
+                         zlo, zhi, xe, xo, ye, yo, zs, zo)
+        p = 0
+        z_cur = zlo
+        z_next = min(ez[0], zhi) if ez.size > 0 else zhi
+        start = 0
+        recompute_all = True
+        while True:
+            zm = 0.5 * (z_cur + z_next)
+            if recompute_all or mode == 0:
+                g[:] = 0.0
+                first, last = 0, n
+            else:
+                first, last = start, p
+            for t in range(first, last):
+                i = t if (recompute_all or mode == 0) else eo[t]
+                if not (recompute_all or mode == 0):
                     w = 3 if full[i] else 0
-                    g[w] += part[i, 0]
-                    g[w + 1] += part[i, 1]
-                    g[w + 2] += part[i, 2]
-                recompute_all = False
-                for z in (z_cur, z_next):
+                    g[w], g[w + 1], g[w + 2] = (g[w] - part[i, 0], g[w + 1] - part[i, 1],
+                                                g[w + 2] - part[i, 2])
+                px, qx = _piece(ex, sx0, sx1, rx0[i], rx1[i], zm)
+                py, qy = _piece(ey, sy0, sy1, ry0[i], ry1[i], zm)
+                full[i] = zm <= ze[i]
+                scale = k[i] if full[i] else (0.0 if b_inf else k[i] * zeb[i])
+                part[i, 0] = scale * px * py
+                part[i, 1] = scale * (px * qy + qx * py)
+                part[i, 2] = scale * qx * qy
+                w = 3 if full[i] else 0
+                g[w] += part[i, 0]
+                g[w + 1] += part[i, 1]
+                g[w + 2] += part[i, 2]
+            recompute_all = False
+            for z in (z_cur, z_next):
+                value = _value(g, b, b_inf, z)
+                evaluations += 1
+                if value > best:
+                    best, best_z = value, z
+                    best_x, best_y = ex + cx * z, ey + cy * z
+            if z_next > z_cur and _segment_bound(g, b, b_inf, z_cur, z_next) > best:
+                for r in range(_stationary(g, b, b_inf, z_cur, z_next, roots)):
+                    z = roots[r]
                     value = _value(g, b, b_inf, z)
                     evaluations += 1
                     if value > best:
                         best, best_z = value, z
                         best_x, best_y = ex + cx * z, ey + cy * z
-                if z_next > z_cur and _segment_bound(g, b, b_inf, z_cur, z_next) > best:
-                    for r in range(_stationary(g, b, b_inf, z_cur, z_next, roots)):
-                        z = roots[r]
-                        value = _value(g, b, b_inf, z)
-                        evaluations += 1
-                        if value > best:
-                            best, best_z = value, z
-                            best_x, best_y = ex + cx * z, ey + cy * z
-                if z_next >= zhi:
-                    break
-                z_cur = z_next
-                start = p
-                while p < ez.size and ez[p] <= z_cur:
-                    p += 1
-                z_next = min(ez[p], zhi) if p < ez.size else zhi
+            if z_next >= zhi:
+                break
+            z_cur = z_next
+            start = p
+            while p < ez.size and ez[p] <= z_cur:
+                p += 1
+            z_next = min(ez[p], zhi) if p < ez.size else zhi
     return best, best_x, best_y, best_z, evaluations

@@ -19,10 +19,14 @@ or at a real root of z^(b+1) s'(z), a polynomial of degree b + 2 for an integer 
   a frame edge moving along a family meets the requests' edges in their sorted order, so the
   critical values are merged from edge lists sorted once, in O(n) per family.
 
-All three return the same optimum (they differ in work only); a segment whose coefficient-wise
-upper bound cannot beat the best value skips its root finding. Exact up to rounding for
-metrics iom (b = 2), giom and crr with an integer b ≥ 1 or b = inf; the reachable range is
-respected on every family. The sweep is compiled with numba (`_zoom_kernel`).
+All three return the same optimum (they differ in work only). ``prune=True`` (default) visits
+the families in decreasing order of an upper bound (frames of a family are nested, so the
+largest frame with the smallest discount bounds it) and stops when no family can win; with
+``prune=False`` every family is swept, the seed's setting. Either way a segment whose
+coefficient-wise upper bound cannot beat the best value skips its root finding (found by
+bisection on monotone pieces, `_zoom_kernel._real_roots`). Exact up to rounding for metrics iom
+(b = 2), giom and crr with an integer b ≥ 1 or b = inf; the reachable range is respected on
+every family. The sweep is compiled with numba (`_zoom_kernel`).
 """
 
 from __future__ import annotations
@@ -59,7 +63,7 @@ def _sorted_edges(low, high):
 
 
 def _solve(mode: int, requests: Requests, camera: Camera, metric: str, b: float,
-           weights) -> Solution:
+           weights, prune: bool) -> Solution:
     if camera.discrete:
         raise StudyError("this algorithm needs a continuous zoom range; for zoom_levels use "
                          "corners", field="camera.zoom_levels")
@@ -79,29 +83,30 @@ def _solve(mode: int, requests: Requests, camera: Camera, metric: str, b: float,
     zo = np.argsort(z_eff, kind="stable").astype(np.int64)
     b_inf = math.isinf(b_eff)
     _, x, y, z, evaluations = sweep_families(
-        mode, *xa, *ya, rx0, rx1, ry0, ry1, k, z_eff, 1.0 if b_inf else float(b_eff), b_inf,
-        pan, tilt, camera.zoom[0], camera.zoom[1], xe, xo, ye, yo, z_eff[zo], zo, -np.inf)
+        mode, bool(prune), *xa, *ya, rx0, rx1, ry0, ry1, k, z_eff,
+        1.0 if b_inf else float(b_eff), b_inf, pan, tilt, camera.zoom[0], camera.zoom[1],
+        xe, xo, ye, yo, z_eff[zo], zo, -np.inf)
     frame = camera.clip((x + ox, y + oy, z))  # only rounding can move it
     value = float(total(requests, [frame], metric, b, weights, camera.aspect)[0])
     return Solution(frame, value, 0.0, int(evaluations))
 
 
 def bvc(requests: Requests, camera: Camera, *, metric: str = "giom", b: float = 1.0,
-        weights: np.ndarray | None = None) -> Solution:
+        weights: np.ndarray | None = None, prune: bool = True) -> Solution:
     """Basic virtual corner algorithm (000 §4.4.3, Theorem 7): exact, O(n⁴)."""
-    return _solve(0, requests, camera, metric, b, weights)
+    return _solve(0, requests, camera, metric, b, weights, prune)
 
 
 def vc_ic(requests: Requests, camera: Camera, *, metric: str = "giom", b: float = 1.0,
-          weights: np.ndarray | None = None) -> Solution:
+          weights: np.ndarray | None = None, prune: bool = True) -> Solution:
     """Virtual corners with incremental computing (000 Theorem 8): exact, O(n³ log n)."""
-    return _solve(1, requests, camera, metric, b, weights)
+    return _solve(1, requests, camera, metric, b, weights, prune)
 
 
 def vc_ic_ds(requests: Requests, camera: Camera, *, metric: str = "giom", b: float = 1.0,
-             weights: np.ndarray | None = None) -> Solution:
+             weights: np.ndarray | None = None, prune: bool = True) -> Solution:
     """VC-IC without per-family sorting (000 Theorem 9's O(n³); see the module docstring)."""
-    return _solve(2, requests, camera, metric, b, weights)
+    return _solve(2, requests, camera, metric, b, weights, prune)
 
 
 METHODS = {"bvc": bvc, "vc-ic": vc_ic, "vc-ic-ds": vc_ic_ds}
