@@ -118,6 +118,7 @@ def test_continuous_zoom_algorithms_agree_and_beat_every_discretisation(instance
     requests, weights = instance
     kwargs = dict(metric=metric, b=b, weights=weights)
     results = {name: method(requests, camera, **kwargs) for name, method in ZOOM_METHODS.items()}
+    results["unpruned"] = ZOOM_METHODS["vc-ic"](requests, camera, prune=False, **kwargs)
     best = results["vc-ic-ds"]
     for solution in results.values():
         _check(solution, requests, camera, metric, b, weights)
