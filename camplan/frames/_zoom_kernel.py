@@ -263,7 +263,10 @@ def sweep_families(mode, prune, xa, xs0, xs1, ya, ys0, ys1, rx0, rx1, ry0, ry1, 
                          zlo, zhi, xe, xo, ye, yo, zs, zo)
         p = 0
         z_cur = zlo
-        z_next = min(ez[0], zhi) if ez.size > 0 else zhi
+        z_first = min(ez[0], zhi) if ez.size > 0 else zhi
+        # b = inf: s jumps down just after z = z_i, so z = zlo is a point of its own
+        point_first = b_inf
+        z_next = zlo if point_first else z_first
         start = 0
         recompute_all = True
         while True:
@@ -305,6 +308,9 @@ def sweep_families(mode, prune, xa, xs0, xs1, ya, ys0, ys1, rx0, rx1, ry0, ry1, 
                     if value > best:
                         best, best_z = value, z
                         best_x, best_y = ex + cx * z, ey + cy * z
+            if point_first:
+                point_first, recompute_all, z_next = False, True, z_first
+                continue
             if z_next >= zhi:
                 break
             z_cur = z_next
