@@ -20,6 +20,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+#: Pieces a surviving family's z range is cut into for bounding (pruning only; exact anyway).
+_PIECES = 8
+
 
 @njit(cache=True, nogil=True)
 def _value(g, b, b_inf, z):
@@ -221,12 +224,30 @@ def _family_bound(ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, k, ze, b, b_in
 
 
 @njit(cache=True, nogil=True)
+def _live_range(ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, k, ze, b, b_inf, zlo, zhi,
+                best):
+    """The hull of the pieces of [zlo, zhi] (geometric, `_PIECES`) whose `_family_bound`
+    beats ``best``; empty (zlo > zhi) when none does."""
+    ratio = (zhi / zlo) ** (1.0 / _PIECES)
+    first, last = zhi, zlo
+    a = zlo
+    for j in range(_PIECES):
+        c = zhi if j == _PIECES - 1 else a * ratio
+        if _family_bound(ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, k, ze, b, b_inf,
+                         a, c) > best:
+            first, last = min(first, a), max(last, c)
+        a = c
+    return first, last
+
+
+@njit(cache=True, nogil=True)
 def sweep_families(mode, prune, xa, xs0, xs1, ya, ys0, ys1, rx0, rx1, ry0, ry1, k, ze, b,
                    b_inf, pan, tilt, zmin, zmax, xe, xo, ye, yo, zs, zo, best):
     """Best (value, x, y, z, evaluations) over all families (x anchor × y anchor).
 
     With ``prune`` the families are visited in decreasing `_family_bound` and the visit stops
-    once the bound cannot beat the best value (exact either way).
+    once the bound cannot beat the best value; a visited family is swept only over the part
+    of its z range whose piecewise bounds can (`_live_range`). Exact either way.
     """
     n = k.size
     families = xa.size * ya.size
@@ -259,6 +280,11 @@ def sweep_families(mode, prune, xa, xs0, xs1, ya, ys0, ys1, rx0, rx1, ry0, ry1, 
         ey, sy0, sy1 = ya[ay], ys0[ay], ys1[ay]
         cx, cy = 0.5 * (sx0 + sx1), 0.5 * (sy0 + sy1)
         zlo, zhi = lows[f], highs[f]
+        if prune and zhi > zlo:
+            zlo, zhi = _live_range(ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, k, ze, b,
+                                   b_inf, zlo, zhi, best)
+            if zlo > zhi:
+                continue
         ez, eo = _events(mode, ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, ze,
                          zlo, zhi, xe, xo, ye, yo, zs, zo)
         p = 0
