@@ -14,6 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from camplan import interrupt
 from camplan.errors import StudyError
 from camplan.frames.brute import brute, brute_corners, grid_axes
 from camplan.frames.corners import corners
@@ -166,3 +167,19 @@ def test_unsupported_combinations_are_one_line_errors():
         with pytest.raises(StudyError) as error:
             call()
         assert str(error.value).startswith(message)
+
+
+def test_a_stop_request_interrupts_between_chunks():
+    requests = Requests.from_frames([[0, 0, 1], [1, 1, 2]])
+    discrete = Camera(pan=(0, 1), tilt=(0, 1), zoom_levels=(1.0, 2.0))
+    continuous = Camera(pan=(0, 1), tilt=(0, 1), zoom=(1, 2))
+    interrupt.request()
+    try:
+        for call in (lambda: brute(requests, discrete), lambda: grid(requests, discrete),
+                     lambda: corners(requests, discrete),
+                     lambda: ZOOM_METHODS["vc-ic-ds"](requests, continuous)):
+            with pytest.raises(interrupt.Interrupted):
+                call()
+    finally:
+        interrupt.clear()
+    assert corners(requests, discrete).value > 0

@@ -241,15 +241,12 @@ def _live_range(ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, k, ze, b, b_inf,
 
 
 @njit(cache=True, nogil=True)
-def sweep_families(mode, prune, xa, xs0, xs1, ya, ys0, ys1, rx0, rx1, ry0, ry1, k, ze, b,
-                   b_inf, pan, tilt, zmin, zmax, xe, xo, ye, yo, zs, zo, best):
-    """Best (value, x, y, z, evaluations) over all families (x anchor × y anchor).
+def family_bounds(prune, xa, xs0, xs1, ya, ys0, ys1, rx0, rx1, ry0, ry1, k, ze, b, b_inf,
+                  pan, tilt, zmin, zmax):
+    """Per family f = ax·len(ya) + ay: its feasible z range and upper bound, shape (F,) each.
 
-    With ``prune`` the families are visited in decreasing `_family_bound` and the visit stops
-    once the bound cannot beat the best value; a visited family is swept only over the part
-    of its z range whose piecewise bounds can (`_live_range`). Exact either way.
+    Empty ranges get bound −inf; without ``prune`` every other family gets +inf.
     """
-    n = k.size
     families = xa.size * ya.size
     lows, highs, bounds = np.empty(families), np.empty(families), np.empty(families)
     for f in range(families):
@@ -264,7 +261,19 @@ def sweep_families(mode, prune, xa, xs0, xs1, ya, ys0, ys1, rx0, rx1, ry0, ry1, 
                                       rx0, rx1, ry0, ry1, k, ze, b, b_inf, zlo, zhi)
         else:
             bounds[f] = np.inf
-    order = np.argsort(-bounds, kind="mergesort")
+    return lows, highs, bounds
+
+
+@njit(cache=True, nogil=True)
+def sweep_families(mode, prune, order, lows, highs, bounds, xa, xs0, xs1, ya, ys0, ys1,
+                   rx0, rx1, ry0, ry1, k, ze, b, b_inf, xe, xo, ye, yo, zs, zo, best):
+    """Best (value, x, y, z, evaluations) over the families ``order`` (by decreasing bound).
+
+    The visit stops once a family's bound cannot beat ``best``; with ``prune`` a visited
+    family is swept only over the part of its z range whose piecewise bounds can
+    (`_live_range`). Exact either way. x, y, z are NaN when nothing beat ``best``.
+    """
+    n = k.size
     zeb = ze ** b if not b_inf else np.zeros(n)
     part = np.zeros((n, 3))
     full = np.zeros(n, dtype=np.bool_)

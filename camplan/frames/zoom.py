@@ -35,12 +35,16 @@ import math
 
 import numpy as np
 
+from camplan import interrupt
 from camplan.errors import StudyError
-from camplan.frames._zoom_kernel import sweep_families
+from camplan.frames._zoom_kernel import family_bounds, sweep_families
 from camplan.frames.metrics import resolution_form, total
 from camplan.frames.model import Camera, Requests, Solution
 
 __all__ = ["METHODS", "bvc", "vc_ic", "vc_ic_ds"]
+
+#: Families swept per compiled call; Ctrl-C (`camplan.interrupt`) is honoured between calls.
+_FAMILIES_PER_CHUNK = 2048
 
 
 def _anchors(low, high, bounds, size):
@@ -82,11 +86,22 @@ def _solve(mode: int, requests: Requests, camera: Camera, metric: str, b: float,
     ye, yo = _sorted_edges(ry0, ry1)
     zo = np.argsort(z_eff, kind="stable").astype(np.int64)
     b_inf = math.isinf(b_eff)
-    _, x, y, z, evaluations = sweep_families(
-        mode, bool(prune), *xa, *ya, rx0, rx1, ry0, ry1, k, z_eff,
-        1.0 if b_inf else float(b_eff), b_inf, pan, tilt, camera.zoom[0], camera.zoom[1],
-        xe, xo, ye, yo, z_eff[zo], zo, -np.inf)
-    frame = camera.clip((x + ox, y + oy, z))  # only rounding can move it
+    b_value = 1.0 if b_inf else float(b_eff)
+    geometry = (*xa, *ya, rx0, rx1, ry0, ry1, k, z_eff, b_value, b_inf)
+    lows, highs, bounds = family_bounds(bool(prune), *geometry, pan, tilt, *camera.zoom)
+    order = np.argsort(-bounds, kind="stable")
+    best, best_frame, evaluations = -np.inf, None, 0
+    for start in range(0, order.size, _FAMILIES_PER_CHUNK):
+        interrupt.check()
+        chunk = order[start:start + _FAMILIES_PER_CHUNK]
+        if bounds[chunk[0]] <= best:
+            break
+        value, x, y, z, count = sweep_families(mode, bool(prune), chunk, lows, highs, bounds,
+                                               *geometry, xe, xo, ye, yo, z_eff[zo], zo, best)
+        evaluations += count
+        if value > best:
+            best, best_frame = value, (x + ox, y + oy, z)
+    frame = camera.clip(best_frame)  # only rounding can move it
     value = float(total(requests, [frame], metric, b, weights, camera.aspect)[0])
     return Solution(frame, value, 0.0, int(evaluations))
 
