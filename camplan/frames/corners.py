@@ -130,26 +130,33 @@ def _strips(values: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray, np.
     return np.cumsum(first) - 1, values[starts], values[ends]
 
 
-def _level(requests, camera, z, k, origin):
-    """Everything the line walk needs at one zoom level (coordinates relative to origin).
-
-    Each line's bound is the smaller of U(x̃) and a cell bound: centres are cut into ≤ 64 × 64
-    cells and cell (p, q) gets Σ_i k_i · max_p ox_i · max_q oy_i (`_cell_bounds`).
-    """
+def _cells(requests, camera, z, k, origin):
+    """First stage of a zoom level: candidates and the cell bounds (coordinates relative to
+    origin). Centres are cut into ≤ 64 × 64 cells and cell (p, q) gets
+    Σ_i k_i · max_p ox_i · max_q oy_i (`_cell_bounds`); its maximum bounds the whole level."""
     xs, ys = candidate_axes(requests, camera, z)
     half_w, half_h = 0.5 * camera.aspect[0] * z, 0.5 * camera.aspect[1] * z
     rx0, rx1 = requests.x0 - origin[0], requests.x1 - origin[0]
     ry0, ry1 = requests.y0 - origin[1], requests.y1 - origin[1]
     xs, ys = xs - origin[0], ys - origin[1]
-    height = np.minimum(2 * half_h, ry1 - ry0)
-    bound = _line_bounds(xs, k * height, rx0, rx1, half_w)
     strip, x_lo, x_hi = _strips(xs, _CELLS)
     _, y_lo, y_hi = _strips(ys, _CELLS)
     cell = _cell_bounds(x_lo, x_hi, rx0, rx1, half_w, y_lo, y_hi, ry0, ry1, half_h, k)
-    bound = np.minimum(bound, cell.max(axis=1)[strip])
-    yb, ysig, yreq = _ramp_points(ry0, ry1, half_h)
-    return dict(order=np.argsort(-bound, kind="stable"), xs=xs, bound=bound, k=k, rx0=rx0,
-                rx1=rx1, half_w=half_w, yb=yb, ysig=ysig, yreq=yreq, ys=ys)
+    return dict(xs=xs, ys=ys, k=k, rx0=rx0, rx1=rx1, ry0=ry0, ry1=ry1, half_w=half_w,
+                half_h=half_h, strip_bound=cell.max(axis=1)[strip])
+
+
+def _lines(level):
+    """Second stage, only for levels that can still win: each line's bound is the smaller of
+    U(x̃) and its strip's cell bound; the y ramp points for the walk."""
+    height = np.minimum(2 * level["half_h"], level["ry1"] - level["ry0"])
+    bound = _line_bounds(level["xs"], level["k"] * height, level["rx0"], level["rx1"],
+                         level["half_w"])
+    bound = np.minimum(bound, level["strip_bound"])
+    yb, ysig, yreq = _ramp_points(level["ry0"], level["ry1"], level["half_h"])
+    return dict(order=np.argsort(-bound, kind="stable"), xs=level["xs"], bound=bound,
+                k=level["k"], rx0=level["rx0"], rx1=level["rx1"], half_w=level["half_w"],
+                yb=yb, ysig=ysig, yreq=yreq, ys=level["ys"])
 
 
 def corners(requests: Requests, camera: Camera, *, metric: str = "giom", b: float = 1.0,
@@ -165,12 +172,14 @@ def corners(requests: Requests, camera: Camera, *, metric: str = "giom", b: floa
     levels = []
     for z in camera.zoom_levels:
         k = coefficient * discount(z_eff, np.float64(z), b_eff)
-        levels.append((z, _level(requests, camera, z, k, origin)))
-    levels.sort(key=lambda item: -item[1]["bound"].max())
+        levels.append((z, _cells(requests, camera, z, k, origin)))
+    levels.sort(key=lambda item: -item[1]["strip_bound"].max())
     best, best_frame, evaluations = -np.inf, None, 0
     for z, level in levels:
         interrupt.check()
-        found, x, y, count = _walk_lines(best=best, **level)
+        if level["strip_bound"].max() <= best:
+            break
+        found, x, y, count = _walk_lines(best=best, **_lines(level))
         evaluations += count
         if found > best:
             best, best_frame = found, (x + origin[0], y + origin[1], z)
