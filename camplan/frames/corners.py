@@ -8,11 +8,14 @@ each zoom level and each candidate x̃, the 4n sorted horizontal plateau edges o
 line x = x̃ the total is piecewise linear in y, s(ỹ) = ỹ·Σ c σ − Σ c σ b over the ramp points
 b ≤ ỹ, so one pass gives it at every candidate ỹ — O(n) per line, O(n²m) in all.
 
-What this implementation adds, keeping the answer exact: every line x = x̃ gets the upper bound
-U(x̃) = Σ_i k_i · ox_i(x̃) · min(H, h_i) (the best any y could do; O(n log n) for all lines by
-one sorted prefix sum), lines and zoom levels are visited in decreasing U and the traversal
-stops once U ≤ the best value found. The worst case stays O(n²m); clustered requests (the
-seeds' generator) prune most lines. The line walk is compiled with numba.
+What this implementation adds, keeping the answer exact: bounds that let most of the work go.
+Per zoom level, the candidate centres are cut into ≤ 64 × 64 cells with the bound
+Σ_i k_i · max_cell ox_i · max_cell oy_i (`_cell_bounds`); levels are visited in decreasing
+cell maximum and skipped once it cannot beat the best value found. In a visited level every
+line x = x̃ gets min(its strip's cell bound, U(x̃) = Σ_i k_i · ox_i(x̃) · min(H, h_i)) (U for all
+lines by one sorted prefix sum); lines are walked in decreasing bound and the walk stops at the
+first that cannot win. The worst case stays O(n²m); clustered requests (the seeds' generator)
+prune most lines and levels. The line walk and the cell bounds are compiled with numba.
 
 Metrics iom, giom and crr (sums of plateaus). IoU satisfies the same lemma but is not
 piecewise linear, so for IoU this falls back to evaluating all candidates (`brute_corners`,
