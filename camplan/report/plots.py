@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import matplotlib.pyplot as plt
 import numpy as np
 import shapely
 from matplotlib.axes import Axes
+from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon as PolygonPatch
+from matplotlib.patches import Rectangle
 from shapely.geometry import Polygon
 
 from camplan.cameras import CandidateTable
 from camplan.environment import Environment
+from camplan.report.dori import DoriMap, FloorGrid
 from camplan.visibility import VisibilityMatrix
 
 
@@ -140,12 +145,26 @@ def camera_footprints(environment: Environment, cameras: CandidateTable, targets
     return shapes
 
 
+def camera_label(cameras: CandidateTable, index: int) -> str:
+    """Legend text of camera ``index``: number, type, mount height, yaw and tilt."""
+    name = cameras.camera_types[cameras.type[index]].name
+    return (f"{index + 1}: {name}, h {cameras.position[index, 2]:.2f} m, "
+            f"yaw {np.degrees(cameras.yaw[index]):.0f}°, "
+            f"tilt {np.degrees(cameras.pitch[index]):.0f}°")
+
+
 def plot_placement(environment: Environment, cameras: CandidateTable, targets=None,
                    eta_map=None, ax: Axes | None = None, title: str | None = None,
-                   footprints: bool = True) -> Axes:
+                   footprints: bool = True, legend: bool = False,
+                   reasons: OcclusionReasons | None = None) -> Axes:
     """Floor plan, the η heat map (a :class:`~camplan.evaluation.VisibilityMap`), each
-    camera's footprint (translucent) and the cameras as arrows."""
+    camera's footprint (outline in the camera's colour) and the cameras as arrows. With
+    ``legend``, one legend names every camera (number, type, mount height, yaw/tilt, its
+    footprint colour); ``reasons`` (:func:`occlusion_reasons`) hatches the floor cells the
+    placement misses and says why."""
     ax = plot_floor_plan(environment, ax)
+    if reasons is not None:
+        plot_reasons(reasons, ax)
     if eta_map is not None:
         mesh = ax.pcolormesh(eta_map.x_edges, eta_map.y_edges, np.ma.masked_invalid(
             eta_map.eta).T, cmap="viridis", vmin=0, vmax=1, alpha=0.85, zorder=1)
@@ -171,6 +190,130 @@ def plot_placement(environment: Environment, cameras: CandidateTable, targets=No
         ax.plot(x, y, "o", color=colours(index % 10), markersize=6, zorder=5)
         ax.annotate(str(index + 1), (x, y), textcoords="offset points", xytext=(4, 4),
                     fontsize=7, zorder=6)
+    if legend and len(cameras):
+        handles = [Line2D([], [], color=colours(i % 10), marker="o", linewidth=1.2,
+                          label=camera_label(cameras, i)) for i in range(len(cameras))]
+        if reasons is not None:
+            handles += reason_handles(reasons)
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.25, 1.0), fontsize=7,
+                  title="cameras (outline: footprint)",
+                  title_fontsize=7, frameon=False)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+#: Why a floor cell is missed, in the order ties are broken; hatch and colour per reason.
+REASONS = ("obstacle", "furniture", "wall", "angle", "resolution", "out of view")
+_REASON_STYLE = {"obstacle": ("////", "tab:brown"), "furniture": ("\\\\\\\\", "tab:purple"),
+                 "wall": ("xxxx", "black"), "angle": ("----", "tab:orange"),
+                 "resolution": ("....", "tab:blue"), "out of view": ("", "0.6")}
+
+
+@dataclass
+class OcclusionReasons:
+    """Per floor cell of ``grid``: ``missed`` (P,) the fraction of its target samples seen by
+    fewer than ``k`` cameras at the required density, and ``reason`` (P,) an index into
+    :data:`REASONS` (−1 where nothing is missed)."""
+
+    grid: FloorGrid
+    missed: np.ndarray
+    reason: np.ndarray
+    k: int
+
+
+def occlusion_reasons(environment: Environment, cameras: CandidateTable, dori: DoriMap,
+                      min_density: float) -> OcclusionReasons:
+    """Why the placement misses what it misses. For each grid target sample (``dori``'s) seen
+    by fewer than k cameras at ``min_density`` px/m, every camera that has the spot in its field
+    of view and depth of field gives the first reason it fails: its line of sight ends on an
+    obstacle, on furniture or on a wall (the first surface the ray hits, through the same
+    Embree scene), the target faces away (angle of view), or it is too few pixels; cameras
+    that do not frame the spot give "out of view". A sample's reason is the commonest among
+    its cameras, a cell's the commonest among its missed samples."""
+    from camplan.report.views import FURNITURE, OBSTACLE, WALL, RayCaster
+    from camplan.visibility import explain_pairs
+
+    samples, m = dori.samples, len(cameras)
+    positions = samples.positions
+    covered = (dori.sample_density >= min_density).sum(axis=1) >= dori.k
+    cam, pos = (a.ravel() for a in np.meshgrid(np.arange(m), np.arange(len(positions)),
+                                                indexing="ij"))
+    offset = positions[pos] - cameras.position[cam]
+    distance = np.linalg.norm(offset, axis=1)
+    hit, kind, _ = RayCaster(environment).cast(cameras.position[cam],
+                                               offset / distance[:, None])
+    blocker = np.full((m, len(positions)), -1)
+    blocked = hit < distance - 1e-3
+    code = np.full(8, REASONS.index("wall"))  # floor and ceiling count as walls
+    code[[OBSTACLE, FURNITURE, WALL]] = [REASONS.index(n) for n in ("obstacle", "furniture",
+                                                                    "wall")]
+    blocker.ravel()[blocked] = code[kind[blocked]]
+    missed_rows = np.flatnonzero(~covered)
+    cam, tgt = (a.ravel() for a in np.meshgrid(np.arange(m), missed_rows, indexing="ij"))
+    report = explain_pairs(cameras, samples, cam, tgt)
+    pair_blocker = blocker[cam, samples.position_index[tgt]]
+    why = np.select([~report.depth_of_field_and_fov, pair_blocker >= 0,
+                     ~report.angle_of_view],
+                    [REASONS.index("out of view"), pair_blocker, REASONS.index("angle")],
+                    REASONS.index("resolution"))
+    counts = np.zeros((len(samples), len(REASONS)))
+    np.add.at(counts, (tgt, why), 1)
+    framed = counts[:, :-1].sum(axis=1) > 0  # some camera frames it: ignore "out of view"
+    counts[framed, -1] = 0
+    sample_reason = np.argmax(counts, axis=1)
+    per_cell = np.zeros((len(positions), len(REASONS)))
+    np.add.at(per_cell, samples.position_index[missed_rows], np.eye(len(REASONS))[
+        sample_reason[missed_rows]])
+    missed = np.bincount(samples.position_index, weights=~covered,
+                         minlength=len(positions)) / np.bincount(samples.position_index)
+    reason = np.where(missed > 0, np.argmax(per_cell, axis=1), -1)
+    return OcclusionReasons(dori.grid, missed, reason, dori.k)
+
+
+def plot_reasons(reasons: OcclusionReasons, ax: Axes, threshold: float = 0.5) -> Axes:
+    """Hatch the cells where at least ``threshold`` of the samples are missed, by reason."""
+    grid = reasons.grid
+    step = grid.x_edges[1] - grid.x_edges[0]
+    for index, name in enumerate(REASONS):
+        rows = np.flatnonzero((reasons.reason == index) & (reasons.missed >= threshold))
+        hatch, colour = _REASON_STYLE[name]
+        for x, y in grid.xy[rows]:
+            ax.add_patch(Rectangle((x - step / 2, y - step / 2), step, step, fill=False,
+                                   hatch=hatch, edgecolor=colour, linewidth=0, zorder=2))
+    return ax
+
+
+def reason_handles(reasons: OcclusionReasons) -> list:
+    """Legend handles of the reasons present in ``reasons``."""
+    present = set(np.unique(reasons.reason[reasons.missed >= 0.5]).tolist())
+    handles = []
+    for index, name in enumerate(REASONS):
+        if index in present:
+            hatch, colour = _REASON_STYLE[name]
+            handles.append(Rectangle((0, 0), 1, 1, fill=False, hatch=hatch, edgecolor=colour,
+                                     label=f"missed (< {reasons.k}×): {name}"))
+    return handles
+
+
+def plot_dori(dori: DoriMap, environment: Environment, cameras: CandidateTable,
+              ax: Axes | None = None, title: str | None = None) -> Axes:
+    """DORI zones: floor cells coloured by the level k cameras reach, a legend with the share
+    of the floor at each level, and the cameras."""
+    from matplotlib.colors import ListedColormap
+
+    ax = plot_floor_plan(environment, ax)
+    scale = dori.scale
+    raster = dori.grid.raster(dori.level.astype(float))
+    ax.pcolormesh(dori.grid.x_edges, dori.grid.y_edges, np.ma.masked_invalid(raster).T,
+                  cmap=ListedColormap(scale.colours), vmin=-0.5,
+                  vmax=len(scale.colours) - 0.5, zorder=1)
+    handles = [Rectangle((0, 0), 1, 1, color=scale.colours[i],
+                         label=f"{label}: {dori.fractions[i]:.0%} of floor")
+               for i, label in enumerate(scale.labels)][::-1]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7,
+              title=f"{scale.title}, k = {dori.k}", title_fontsize=7, frameon=False)
+    plot_placement(environment, cameras, ax=ax, footprints=False)
     if title:
         ax.set_title(title)
     return ax
