@@ -29,6 +29,7 @@ from camplan.cameras import (
 )
 from camplan.environment import Environment, EnvironmentSpec
 from camplan.errors import StudyError, field_path
+from camplan.report.spec import ReportSpec
 from camplan.targets import (
     TargetSamples,
     TargetSpec,
@@ -70,6 +71,7 @@ class StudySpec(BaseModel):
     mounts: list[MountSpec]
     targets: TargetSpec
     requirement: RequirementSpec = RequirementSpec()
+    report: ReportSpec = ReportSpec()
 
     # Field validators (not a model validator) so the error names the field.
     @field_validator("camera_types")

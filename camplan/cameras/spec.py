@@ -26,6 +26,16 @@ class CameraTypeSpec(_Strict):
     pixel_pitch_um: float | None = Field(None, gt=0)
     depth_of_field: tuple[float, float] = (0.0, math.inf)
     cost: float = Field(1.0, ge=0)
+    catalogue: str | None = Field(None, description="a bundled type (camplan.cameras.catalogue)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_catalogue(cls, data):
+        if isinstance(data, dict) and data.get("catalogue") is not None:
+            from camplan.cameras.catalogue import expand
+
+            return expand(data)
+        return data
 
     @model_validator(mode="after")
     def _one_intrinsics(self) -> CameraTypeSpec:

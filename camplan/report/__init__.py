@@ -1,17 +1,30 @@
-"""Stage 8 — report: plots and summaries of studies, matrices and placements."""
+"""Stage 8 — report: plots and summaries of studies, matrices and placements, installation
+reports and exports.
 
-from camplan.report.plots import (
-    camera_footprints,
-    mesh_footprint,
-    plot_cameras,
-    plot_coverage_map,
-    plot_floor_plan,
-    plot_placement,
-    plot_solver_bars,
-    plot_traces,
-    position_coverage,
-)
+Names are imported on first use, so loading the study schema (which includes the report
+options of :mod:`camplan.report.spec`) does not pull in matplotlib.
+"""
 
-__all__ = ["camera_footprints", "mesh_footprint", "plot_cameras", "plot_coverage_map",
-           "plot_floor_plan", "plot_placement", "plot_solver_bars", "plot_traces",
-           "position_coverage"]
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {name: "camplan.report.plots" for name in (
+    "camera_footprints", "mesh_footprint", "plot_cameras", "plot_coverage_map",
+    "plot_floor_plan", "plot_placement", "plot_solver_bars", "plot_traces",
+    "position_coverage")}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'camplan.report' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
