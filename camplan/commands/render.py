@@ -23,8 +23,11 @@ def render(
     placement_path: PlacementArgument,
     out: Annotated[Path, typer.Option(help="glTF file to write (.glb)")] = Path("scene.glb"),
     frustum_depth: Annotated[float | None, typer.Option(help="frustum length, metres")] = None,
+    views: Annotated[Path | None, typer.Option(
+        help="also write each camera's ray-cast view to this folder (camera_<n>.png)")] = None,
 ) -> None:
-    """The environment and the placed cameras with their view frusta as a glTF scene."""
+    """The environment and the placed cameras with their view frusta as a glTF scene, and
+    with --views each camera's own view."""
     from camplan.report.placement import read_placement
     from camplan.report.render import export_glb
 
@@ -36,6 +39,12 @@ def render(
         fail(str(error))
     export_glb(out, study.environment, placement.cameras, frustum_depth)
     console.print(f"wrote {out} ({len(placement.cameras)} cameras)")
+    if views is not None:
+        from camplan.report.views import write_views
+
+        paths = write_views(study, placement.cameras, views,
+                            edition=study.spec.report.dori_edition)
+        console.print(f"wrote {len(paths)} views to {views}")
 
 
 def register(app: typer.Typer) -> None:

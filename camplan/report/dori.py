@@ -73,6 +73,14 @@ class DoriScale:
         return f"IEC 62676-4:{self.edition}"
 
 
+def required_density(study) -> float:
+    """A study's resolution requirement as a pixel density in px/m: T / 2w, or the 2015
+    "detect" level (25 px/m) when the study sets no threshold."""
+    targets = study.targets
+    density = targets.min_pixels / (2 * targets.half_width)
+    return density if density > 0 else DORI_DENSITY["detect"]
+
+
 @dataclass
 class FloorGrid:
     """Square cells over the free floor. ``xy`` (P, 2) cell centres in metres; ``cell`` (P, 2)

@@ -24,13 +24,13 @@ import numpy as np
 
 from camplan.atomic import atomic_path, write_text
 from camplan.report.bitrate import StreamBudget, stream_budget
-from camplan.report.dori import DoriMap, dori_map
+from camplan.report.dori import DoriMap, dori_map, required_density
 from camplan.report.placement import Placement
 from camplan.report.plots import OcclusionReasons, occlusion_reasons
 from camplan.study import Study
 
 TEMPLATE = Path(__file__).with_name("templates") / "installation.html"
-#: Width in pixels of each camera's rendered view.
+#: Width in pixels of each camera's rendered view in the report.
 VIEW_WIDTH = 480
 #: Chromium flags for printing without a profile, network or GPU.
 CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
@@ -61,14 +61,6 @@ class InstallationReport:
     figures: dict[str, Path]
 
 
-def required_density(study: Study) -> float:
-    """The study's resolution requirement as a pixel density (px/m): T / 2w, or the DORI
-    "detect" level when the study sets none."""
-    targets = study.targets
-    density = targets.min_pixels / (2 * targets.half_width)
-    return density if density > 0 else 25.0
-
-
 def prepare(study: Study, placement: Placement, header: dict, work: Path,
             samples: int = 20_000, seed: int = 0, cell: float | None = None
             ) -> InstallationReport:
@@ -79,7 +71,7 @@ def prepare(study: Study, placement: Placement, header: dict, work: Path,
     from camplan.evaluation import monte_carlo
     from camplan.report.exports import view_wedges
     from camplan.report.plots import camera_footprints
-    from camplan.report.views import RayCaster, range_at
+    from camplan.report.views import range_at, write_views
     from camplan.visibility import visibility_matrix
 
     cameras, options, k = placement.cameras, study.spec.report, study.requirement.k
@@ -99,33 +91,12 @@ def prepare(study: Study, placement: Placement, header: dict, work: Path,
                                       axis=0)))
     ranges = np.array([min(range_at(cameras, i, density), diagonal) for i in range(len(cameras))])
     wedges = view_wedges(study.environment, cameras, ranges)
-    caster = RayCaster(study.environment)
-    views = [_view(study, cameras, i, matrix, dori, density, caster, work)
-             for i in range(len(cameras))]
+    views = write_views(study, cameras, work, matrix, VIEW_WIDTH, options.dori_edition)
     report = InstallationReport(study, placement, header, dori, reasons, estimate,
                                 stream_budget(cameras, options), density, sees, footprints,
                                 wedges, ranges, views, {})
     report.figures = _figures(report, work)
     return report
-
-
-def _view(study, cameras, index, matrix, dori, density, caster, work: Path) -> Path:
-    from camplan.report.views import render_view, save_view_png
-
-    column = matrix[:, index]
-    rows = column.indices
-    targets = study.targets
-    # one dot per position, at the best density over its orientations
-    best = np.zeros(targets.n_positions)
-    np.maximum.at(best, targets.position_index[rows], column.data)
-    seen = np.flatnonzero(best > 0)
-    level = dori.scale.names[max(int(dori.scale.level_of(density)) - 1, 0)]
-    view = render_view(caster, cameras, index, VIEW_WIDTH)
-    return save_view_png(work / f"camera_{index + 1}.png", view, cameras, index,
-                         targets.positions[seen], best[seen], dori.scale,
-                         f"camera {index + 1} — dots: target positions it sees, by "
-                         f"{dori.scale.title} level", density, level,
-                         float(targets.position[0, 2]), caster)
 
 
 def _figures(report: InstallationReport, work: Path) -> dict[str, Path]:

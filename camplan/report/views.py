@@ -230,3 +230,35 @@ def save_view_png(path: str | Path, view: CameraView, cameras: CandidateTable, i
         figure.savefig(temporary, dpi=100)
     plt.close(figure)
     return Path(path)
+
+
+def write_views(study, cameras: CandidateTable, folder: str | Path, matrix=None,
+                width: int = 320, edition: str = "2015") -> list[Path]:
+    """Render every camera of ``cameras`` (placed in ``study``, a :class:`~camplan.study.Study`)
+    to ``folder/camera_<n>.png``: the ray-cast view, one dot per target position the camera
+    sees (by the visibility matrix ``matrix`` of the study's targets × these cameras with
+    pixel-density values, built when not given) at its best density over orientations, and
+    the person marker at the range of the study's required density."""
+    from camplan.report.dori import DoriScale, required_density
+    from camplan.visibility import visibility_matrix
+
+    if matrix is None:
+        matrix = visibility_matrix(study.environment, cameras, study.targets,
+                                   values="density", progress=False).matrix
+    matrix = matrix.tocsc()
+    targets, scale, density = study.targets, DoriScale.of(edition), required_density(study)
+    marker = f"{density:g} px/m"
+    caster = RayCaster(study.environment)
+    paths = []
+    for index in range(len(cameras)):
+        column = matrix[:, [index]].tocsc()
+        best = np.zeros(targets.n_positions)
+        np.maximum.at(best, targets.position_index[column.indices], column.data)
+        seen = np.flatnonzero(best > 0)
+        view = render_view(caster, cameras, index, width)
+        paths.append(save_view_png(
+            Path(folder) / f"camera_{index + 1}.png", view, cameras, index,
+            targets.positions[seen], best[seen], scale,
+            f"camera {index + 1} — dots: target positions it sees, by {scale.title} level",
+            density, marker, float(targets.position[0, 2]), caster))
+    return paths
