@@ -110,7 +110,7 @@ def _figures(report: InstallationReport, work: Path) -> dict[str, Path]:
     figures = {}
     figure, ax = plt.subplots(figsize=(11, height))
     plot_placement(study.environment, cameras, study.targets, report.estimate.map, ax=ax,
-                   legend=True, reasons=report.reasons,
+                   footprints=report.footprints, legend=True, reasons=report.reasons,
                    title=f"{study.name}: η map (Monte Carlo, k = {report.dori.k}) — "
                          f"{report.estimate}")
     figures["cover"] = _save(figure, work / "cover_map.png")

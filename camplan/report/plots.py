@@ -155,10 +155,11 @@ def camera_label(cameras: CandidateTable, index: int) -> str:
 
 def plot_placement(environment: Environment, cameras: CandidateTable, targets=None,
                    eta_map=None, ax: Axes | None = None, title: str | None = None,
-                   footprints: bool = True, legend: bool = False,
+                   footprints: bool | list = True, legend: bool = False,
                    reasons: OcclusionReasons | None = None) -> Axes:
     """Floor plan, the η heat map (a :class:`~camplan.evaluation.VisibilityMap`), each
-    camera's footprint (outline in the camera's colour) and the cameras as arrows. With
+    camera's footprint (outline in the camera's colour; ``footprints`` may be the shapes of
+    :func:`camera_footprints`, already computed) and the cameras as arrows. With
     ``legend``, one legend names every camera (number, type, mount height, yaw/tilt, its
     footprint colour); ``reasons`` (:func:`occlusion_reasons`) hatches the floor cells the
     placement misses and says why."""
@@ -173,8 +174,10 @@ def plot_placement(environment: Environment, cameras: CandidateTable, targets=No
         mesh.set_clip_path(outline)  # no heat outside the walls
         ax.figure.colorbar(mesh, ax=ax, shrink=0.8, label="η (Monte Carlo)")
     colours = plt.get_cmap("tab10")
-    if footprints and targets is not None and len(cameras):
-        for index, shape in enumerate(camera_footprints(environment, cameras, targets)):
+    if footprints is not False and targets is not None and len(cameras):
+        shapes = footprints if isinstance(footprints, list) else camera_footprints(
+            environment, cameras, targets)
+        for index, shape in enumerate(shapes):
             for piece in getattr(shape, "geoms", [shape]):
                 if isinstance(piece, Polygon) and not piece.is_empty:
                     ax.add_patch(_patch(piece, fill=False,
@@ -272,15 +275,18 @@ def occlusion_reasons(environment: Environment, cameras: CandidateTable, dori: D
 
 
 def plot_reasons(reasons: OcclusionReasons, ax: Axes, threshold: float = 0.5) -> Axes:
-    """Hatch the cells where at least ``threshold`` of the samples are missed, by reason."""
+    """Hatch the cells where at least ``threshold`` of the samples are missed, by reason (one
+    hatched mesh per reason)."""
     grid = reasons.grid
-    step = grid.x_edges[1] - grid.x_edges[0]
     for index, name in enumerate(REASONS):
-        rows = np.flatnonzero((reasons.reason == index) & (reasons.missed >= threshold))
+        marked = (reasons.reason == index) & (reasons.missed >= threshold)
+        if not marked.any():
+            continue
         hatch, colour = _REASON_STYLE[name]
-        for x, y in grid.xy[rows]:
-            ax.add_patch(Rectangle((x - step / 2, y - step / 2), step, step, fill=False,
-                                   hatch=hatch, edgecolor=colour, linewidth=0, zorder=2))
+        raster = np.ma.masked_invalid(grid.raster(np.where(marked, 1.0, np.nan)))
+        mesh = ax.pcolor(grid.x_edges, grid.y_edges, raster.T, facecolor="none",
+                         edgecolor=colour, linewidth=0, zorder=2)
+        mesh.set_hatch(hatch)
     return ax
 
 
