@@ -124,9 +124,8 @@ def _figures(report: InstallationReport, work: Path) -> dict[str, Path]:
 def _save(figure, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
-    figure.tight_layout()
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=110)
+    with atomic_path(path) as temporary:  # "tight" keeps legends outside the axes
+        figure.savefig(temporary, dpi=110, bbox_inches="tight")
     plt.close(figure)
     return path
 
@@ -142,6 +141,10 @@ def _table(header: list[str], rows: list[list], cls: str = "") -> str:
     body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>"
                    for row in rows)
     return f'<table class="{cls}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
+def _number(value) -> str:
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
 def _lens(study: Study, type_index: int) -> tuple[str, str]:
@@ -203,9 +206,9 @@ def render_html(report: InstallationReport) -> str:
     study, cameras, budget = report.study, report.placement.cameras, report.budget
     dori, estimate, header = report.dori, report.estimate, report.header
     esc = html.escape
-    solver = ", ".join(f"{key} {header[key]}" for key in ("solver", "status", "objective",
-                                                          "bound") if header.get(key)
-                       is not None)
+    solver = ", ".join(f"{key} {_number(header[key])}" for key in ("solver", "status",
+                                                                   "objective", "bound")
+                       if header.get(key) is not None)
     low, high = estimate.ci
     cover = [f"<h1>Installation report — {esc(study.name)}</h1>",
              f"<p>{esc(study.spec.description or '')}</p>",

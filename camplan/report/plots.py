@@ -198,9 +198,9 @@ def plot_placement(environment: Environment, cameras: CandidateTable, targets=No
                           label=camera_label(cameras, i)) for i in range(len(cameras))]
         if reasons is not None:
             handles += reason_handles(reasons)
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.25, 1.0), fontsize=7,
-                  title="cameras (outline: footprint)",
-                  title_fontsize=7, frameon=False)
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2,
+                  fontsize=8, title="cameras (outline: footprint)", title_fontsize=8,
+                  frameon=False)
     if title:
         ax.set_title(title)
     return ax
