@@ -45,11 +45,16 @@ EARTH_RADIUS = 6_378_137.0  # metres, WGS 84 equatorial
 SCHEMA_FILE = Path(__file__).with_name("schemas") / "geojson.schema.json"
 
 
+def _per_camera(cameras: CandidateTable, attribute: str) -> np.ndarray:
+    """(m,) a :class:`~camplan.cameras.CameraType` property for every camera."""
+    return np.array([getattr(t, attribute) for t in cameras.camera_types])[cameras.type]
+
+
 def view_wedges(environment: Environment, cameras: CandidateTable,
                 ranges: np.ndarray) -> list[Polygon]:
     """One plan polygon per camera: the horizontal field of view out to ``ranges`` (m,) metres,
     cut by the boundary (possibly empty)."""
-    hfov = 2 * np.arctan(cameras.width / 2 / cameras.fx)
+    hfov = _per_camera(cameras, "hfov")
     spread = np.linspace(-0.5, 0.5, ARC_POINTS)
     angles = cameras.yaw[:, None] + hfov[:, None] * spread[None, :]
     arc = cameras.position[:, None, :2] + ranges[:, None, None] * np.stack(
@@ -67,8 +72,8 @@ def _polygons(shape) -> list[Polygon]:
 def camera_rows(cameras: CandidateTable, candidate: np.ndarray | None = None) -> list[dict]:
     """One plain dict per camera: number, candidate id, type, x/y/z (m), yaw/tilt and the
     horizontal and vertical fields of view (degrees), resolution."""
-    hfov = np.degrees(2 * np.arctan(cameras.width / 2 / cameras.fx))
-    vfov = np.degrees(2 * np.arctan(cameras.height / 2 / cameras.fy))
+    hfov = np.degrees(_per_camera(cameras, "hfov"))
+    vfov = np.degrees(_per_camera(cameras, "vfov"))
     rows = []
     for i in range(len(cameras)):
         x, y, z = (round(float(v), 4) for v in cameras.position[i])
