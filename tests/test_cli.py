@@ -154,7 +154,7 @@ def test_evaluate_and_render_a_placement(optimized: Path, tmp_path: Path) -> Non
     scene = trimesh.load(scene_path)
     assert isinstance(scene, trimesh.Scene)
     frusta = [name for name in scene.geometry if name.endswith("frustum")]
-    assert len(frusta) == 8 and "environment" in scene.geometry
+    assert len(frusta) == 8 and "walls" in scene.geometry
 
 
 def test_evaluate_a_hand_made_camera(tmp_path: Path) -> None:
