@@ -131,9 +131,9 @@ def _save(figure, path: Path) -> Path:
 
 
 # ------------------------------------------------------------------------------ HTML
-def _image(path: Path, alt: str) -> str:
+def _image(path: Path, alt: str, cls: str = "") -> str:
     data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
-    return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
+    return f'<img class="{cls}" alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
 
 
 def _table(header: list[str], rows: list[list], cls: str = "") -> str:
@@ -226,7 +226,7 @@ def render_html(report: InstallationReport) -> str:
                  ["total bandwidth", f"{budget.total_mbit_s:.1f} Mbit/s"],
                  ["total storage", f"{budget.total_storage_tb:.2f} TB "
                                    f"({budget.retention_days:g} days)"]]),
-             _image(report.figures["cover"], "placement map"),
+             _image(report.figures["cover"], "placement map", "map"),
              '<p class="note">Heat: η per cell (share of random targets — position, facing — '
              f'seen by ≥ {dori.k} cameras). Hatched: cells where at least half the target '
              'samples are missed, by the commonest reason among the cameras that frame the '
@@ -235,7 +235,7 @@ def render_html(report: InstallationReport) -> str:
     fractions = [[label, f"{share:.1%}"] for label, share
                  in zip(dori.scale.labels, dori.fractions, strict=True)][::-1]
     dori_part = [f'<h2 class="page">DORI zones ({esc(dori.scale.title)})</h2>',
-                 _image(report.figures["dori"], "DORI map"),
+                 _image(report.figures["dori"], "DORI map", "map"),
                  _table(["level reached by k = " + str(dori.k) + " cameras", "share of floor"],
                         fractions),
                  f'<p class="note">Per {dori.grid.x_edges[1] - dori.grid.x_edges[0]:g} m cell '
