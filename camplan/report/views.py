@@ -187,11 +187,12 @@ def project_to_frame(points: np.ndarray, cameras: CandidateTable, index: int,
 
 def save_view_png(path: str | Path, view: CameraView, cameras: CandidateTable, index: int,
                   seen_xyz: np.ndarray, seen_density: np.ndarray, levels, title: str,
-                  marker_density: float, marker_label: str, target_height: float,
-                  caster: RayCaster) -> Path:
+                  required: float, target_height: float, caster: RayCaster) -> Path:
     """Write the view as a PNG: the shaded image, the seen target samples (n, 3) coloured by
-    the DORI level of their density (px/m; ``levels`` a :class:`~camplan.report.dori.DoriScale`)
-    and the person marker at the range where a frontal target has ``marker_density`` px/m."""
+    the DORI level of their density (px/m; ``levels`` a :class:`~camplan.report.dori.DoriScale`),
+    and person markers ("man relative size") at the range where a frontal target drops to
+    ``required`` px/m (always; dashed when a surface hides it) and to each level of
+    ``levels`` (where it is in sight)."""
     import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon as PolygonPatch
 
@@ -205,21 +206,31 @@ def save_view_png(path: str | Path, view: CameraView, cameras: CandidateTable, i
         level = levels.level_of(seen_density)
         ax.scatter(u, v, c=levels.colours[level], s=14, edgecolors="black", linewidths=0.3,
                    zorder=3)
-    distance = range_at(cameras, index, marker_density)
-    corners = person_marker(cameras, index, distance, target_height)
-    u, v, depth = project_to_frame(corners, cameras, index, frame)
-    if np.all(depth > 0):
+    markers = [(f"{required:g} px/m", required, "tab:red", True)] + [
+        (name, density, levels.colours[i + 1], False)
+        for i, (name, density) in enumerate(zip(levels.names, levels.densities, strict=True))
+        if not np.isclose(density, required)]
+    for label, density, colour, always in markers:
+        distance = range_at(cameras, index, density)
+        corners = person_marker(cameras, index, distance, target_height)
+        u, v, depth = project_to_frame(corners, cameras, index, frame)
+        if not np.all(depth > 0):
+            continue
         face = np.array([[*corners[:2].mean(axis=0)[:2], target_height]])
         hit, _, _ = caster.cast(cameras.position[index][None],
                                 (face - cameras.position[index]) / distance)
         hidden = bool(hit[0] < distance - 1e-3)
+        if hidden and not always:
+            continue
         ax.add_patch(PolygonPatch(np.column_stack([u, v]), closed=True, fill=not hidden,
-                                  facecolor="tab:red", alpha=0.55, edgecolor="tab:red",
-                                  linestyle="--" if hidden else "-", linewidth=1.5, zorder=4))
-        ax.annotate(f"{marker_label} limit {distance:.1f} m" + (" (behind a wall)" if hidden
-                                                                 else ""),
-                    (float(u.mean()), float(v.min())), color="tab:red", fontsize=7,
-                    ha="center", va="bottom", zorder=5)
+                                  facecolor=colour, alpha=0.8, edgecolor="black" if not hidden
+                                  else colour, linestyle="--" if hidden else "-",
+                                  linewidth=0.8, zorder=4))
+        ax.annotate(f"{label} {distance:.1f} m" + (" (hidden)" if hidden else ""),
+                    (float(u.mean()), float(v.min())), color="black", fontsize=6,
+                    ha="center", va="bottom", zorder=5,
+                    bbox={"boxstyle": "round,pad=0.1", "fc": "white", "alpha": 0.6,
+                          "lw": 0})
     ax.set_xlim(0, frame.width)
     ax.set_ylim(frame.height, 0)
     ax.set_xticks([])
@@ -247,7 +258,6 @@ def write_views(study, cameras: CandidateTable, folder: str | Path, matrix=None,
                                    values="density", progress=False).matrix
     matrix = matrix.tocsc()
     targets, scale, density = study.targets, DoriScale.of(edition), required_density(study)
-    marker = f"{density:g} px/m"
     caster = RayCaster(study.environment)
     paths = []
     for index in range(len(cameras)):
@@ -259,6 +269,6 @@ def write_views(study, cameras: CandidateTable, folder: str | Path, matrix=None,
         paths.append(save_view_png(
             Path(folder) / f"camera_{index + 1}.png", view, cameras, index,
             targets.positions[seen], best[seen], scale,
-            f"camera {index + 1} — dots: target positions it sees, by {scale.title} level",
-            density, marker, float(targets.position[0, 2]), caster))
+            f"camera {index + 1} — dots: positions it sees, by {scale.title} level; "
+            "people: range per level", density, float(targets.position[0, 2]), caster))
     return paths
