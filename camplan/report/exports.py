@@ -5,7 +5,8 @@ Every export holds, per camera, its number (1-based, as in the report), type, po
 
 * the *view wedge*: the horizontal field of view as a sector from the camera to the range at
   which a frontal target drops to the study's required pixel density (capped by the lens'
-  depth of field), cut by the room's boundary — what CAD plans of camera layouts draw;
+  depth of field and the plan's diagonal), cut by the room's boundary — what CAD plans of
+  camera layouts draw;
 * the *coverage*: the floor cells the camera really sees on the target plane (field of view,
   depth of field, resolution and a clear line of sight, :func:`camplan.report.camera_footprints`).
 
