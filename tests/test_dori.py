@@ -57,6 +57,10 @@ def test_one_camera_in_a_box_matches_f_over_d() -> None:
     assert level[d > 40.5].max() == 0
     assert result.fractions.sum() == pytest.approx(1.0)
     assert result.fraction_at_least("detect") == pytest.approx(np.mean(result.level >= 1))
+    newer = dori_map(room, camera, _targets(), k=1, cell=0.5, edition="2025")
+    assert len(newer.fractions) == 8
+    assert newer.level[on_axis][far & (d < 1.9)].min() == 6  # validate ≥ 500 px/m: d ≤ 2 m
+    assert newer.level[on_axis][d > 50.5].max() == 0  # overview needs 20 px/m: d ≤ 50 m
     # the same camera counted twice does not exist: with k = 2 nothing reaches any level
     assert dori_map(room, camera, _targets(), k=2, cell=0.5).level.max() == 0
 
