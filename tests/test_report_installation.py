@@ -3,6 +3,7 @@ by headless Chromium, its bill of materials and its bandwidth/storage model."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 from pathlib import Path
@@ -45,16 +46,19 @@ def report(tmp_path_factory):
     tmp_path = tmp_path_factory.mktemp("report")
     html, pdf, exports = tmp_path / "r.html", tmp_path / "r.pdf", tmp_path / "exports"
     arguments = ["report", str(ROOM10), str(_placement(tmp_path)), "--out", str(html),
-                 "--exports", str(exports), "--samples", "3000"]
+                 "--exports", str(exports), "--samples", "3000", "--json"]
     if find_chromium() is not None:
         arguments += ["--pdf", str(pdf)]
     result = runner.invoke(app, arguments)
     assert result.exit_code == 0, result.output
-    return html, pdf, exports
+    return html, pdf, exports, json.loads(result.stdout)
 
 
 def test_report_html_sections_and_exports(report) -> None:
-    html, _, exports = report
+    html, _, exports, summary = report
+    assert summary["cameras"] == len(CANDIDATES) and 0 < summary["eta"] < 1
+    assert sum(summary["dori_fractions"].values()) == pytest.approx(1.0)
+    assert str(html) in summary["files"]
     page = html.read_text()
     for title in ("Installation report — room10", "DORI zones (IEC 62676-4:2015)",
                   "Bill of materials", "Bandwidth and storage"):

@@ -10,14 +10,16 @@ import typer
 import yaml
 
 from camplan.commands._common import (
+    JsonOption,
     PlacementArgument,
     SamplesOption,
     SeedOption,
     StudyArgument,
     check_suffix,
-    console,
+    dumps,
     fail,
     load,
+    say,
 )
 from camplan.errors import StudyError
 
@@ -55,6 +57,7 @@ def report(
     = None,
     samples: SamplesOption = 20_000,
     seed: SeedOption = 0,
+    as_json: JsonOption = False,
 ) -> None:
     """An installer's report of a placement: η and DORI maps, one section per camera with its
     rendered view, bill of materials, bandwidth and storage; optionally exports."""
@@ -89,7 +92,21 @@ def report(
             written += copy_views(prepared.views, views)
     if exports is not None:
         written += write_exports(prepared, exports)
-    console.print("wrote " + ", ".join(str(p) for p in written))
+    if as_json:
+        typer.echo(dumps(summary(prepared, written)))
+    say(as_json, "wrote " + ", ".join(str(p) for p in written))
+
+
+def summary(prepared, written: list[Path]) -> dict:
+    """The report's headline numbers for --json."""
+    dori, budget, estimate = prepared.dori, prepared.budget, prepared.estimate
+    return {"study": prepared.study.name, "cameras": len(prepared.placement.cameras),
+            "eta": estimate.eta, "eta_ci": list(estimate.ci), "k": dori.k,
+            "dori_edition": dori.scale.title,
+            "dori_fractions": dict(zip(dori.scale.labels, dori.fractions.tolist(),
+                                       strict=True)),
+            "bandwidth_mbit_s": budget.total_mbit_s, "storage_tb": budget.total_storage_tb,
+            "files": [str(p) for p in written]}
 
 
 def copy_views(paths: list[Path], folder: Path) -> list[Path]:

@@ -183,7 +183,9 @@ def _camera_section(report: InstallationReport, index: int) -> str:
     x, y, z = cameras.position[index]
     lens, sensor = _lens(study, int(cameras.type[index]))
     candidate = int(report.placement.candidate[index])
+    limit = float(cameras.d_max[index])
     ranges = ", ".join(f"{name} {range_at(cameras, index, d):.1f} m"
+                       + (" (lens d_max)" if range_at(cameras, index, d) >= limit else "")
                        for name, d in zip(scale.names, scale.densities, strict=True))
     area = float(report.footprints[index].area)
     rows = [["position (x, y)", f"{x:.2f} m, {y:.2f} m"], ["mount height", f"{z:.2f} m"],
