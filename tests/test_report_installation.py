@@ -101,6 +101,15 @@ def test_stream_budget_formula() -> None:
     assert motion.total_storage_tb == pytest.approx(budget.total_storage_tb * ratio)
 
 
+def test_a_placement_of_another_study_is_warned_about(tmp_path: Path) -> None:
+    placement = tmp_path / "p.yaml"
+    placement.write_text(yaml.safe_dump({"study": "lab", "cameras": [{"candidate": 3}]}))
+    result = runner.invoke(app, ["report", str(ROOM10), str(placement), "--out",
+                                 str(tmp_path / "r.html"), "--samples", "500"])
+    assert result.exit_code == 0, result.output
+    assert "camplan: warning: " in result.stderr and "'lab'" in result.stderr
+
+
 def test_bad_options_exit_2_and_write_nothing(tmp_path: Path) -> None:
     placement = _placement(tmp_path)
     result = runner.invoke(app, ["report", str(ROOM10), str(placement), "--out",

@@ -80,6 +80,9 @@ def report(
     document = yaml.safe_load(placement_path.read_text())
     header = {key: value for key, value in document.items() if key != "cameras"}
     header["file"] = placement_path.name
+    if header.get("study") not in (None, study.name):
+        typer.echo(f"camplan: warning: {placement_path}: study: the placement names study "
+                   f"{header['study']!r}, not {study.name!r}", err=True)
     with tempfile.TemporaryDirectory(prefix="camplan-report-") as work:
         prepared = prepare(study, placement, header, Path(work), samples=samples, seed=seed)
         written = [write_html(prepared, out)]
