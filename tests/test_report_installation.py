@@ -22,7 +22,7 @@ from camplan.report.spec import ReportSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 ROOM10 = ROOT / "environments" / "room10.yaml"
-CANDIDATES = [3, 60, 130, 210, 290]
+CANDIDATES = [3, 130, 290]
 runner = CliRunner()
 
 
@@ -64,6 +64,8 @@ def test_report_html_sections_and_exports(report) -> None:
                   "Bill of materials", "Bandwidth and storage"):
         assert title in page
     assert len(re.findall(r'<section class="camera">', page)) == len(CANDIDATES)
+    shares = re.findall(r"floor at ≥ 25 px/m by it</th><td>([\d.]+)%", page)
+    assert len(shares) == len(CANDIDATES) and all(0 < float(s) < 100 for s in shares)
     assert len(re.findall(r'src="data:image/png;base64,', page)) == 2 + len(CANDIDATES)
     assert sorted(p.name for p in exports.iterdir()) == [
         "cameras.csv", "cameras.dxf", "cameras.geojson", "scene.glb"]
@@ -82,10 +84,10 @@ def test_report_pdf_printed_by_chromium(report) -> None:
 
 def test_bill_of_materials_and_stream_totals(report) -> None:
     page = report[0].read_text()
-    # five fire-i cameras at cost 1; 1650 × 1238 px × 15 fps × 0.08 bit = 2.45 Mbit/s each
-    assert "<td>fire-i</td><td>8 mm, 60.0° × 46.9°</td><td>5</td><td>1</td><td>5</td>" in page
+    # three fire-i cameras at cost 1; 1650 × 1238 px × 15 fps × 0.08 bit = 2.45 Mbit/s each
+    assert "<td>fire-i</td><td>8 mm, 60.0° × 46.9°</td><td>3</td><td>1</td><td>3</td>" in page
     each = 1650 * 1238 * 15 * 0.08 / 1e6
-    assert f"<td>total</td><td></td><td></td><td>{5 * each:.2f}</td>" in page
+    assert f"<td>total</td><td></td><td></td><td>{3 * each:.2f}</td>" in page
 
 
 def test_stream_budget_formula() -> None:

@@ -188,6 +188,10 @@ def _camera_section(report: InstallationReport, index: int) -> str:
                        + (" (lens d_max)" if range_at(cameras, index, d) >= limit else "")
                        for name, d in zip(scale.names, scale.densities, strict=True))
     area = float(report.footprints[index].area)
+    alone = np.zeros(len(report.dori.grid.xy))  # this camera's best density per floor cell
+    np.maximum.at(alone, report.dori.samples.position_index,
+                  report.dori.sample_density[:, index])
+    share = float(np.mean(alone >= report.required_density))
     rows = [["position (x, y)", f"{x:.2f} m, {y:.2f} m"], ["mount height", f"{z:.2f} m"],
             ["yaw (from +x, ccw)", f"{np.degrees(cameras.yaw[index]):.1f}°"],
             ["tilt (negative: down)", f"{np.degrees(cameras.pitch[index]):.1f}°"],
@@ -195,6 +199,7 @@ def _camera_section(report: InstallationReport, index: int) -> str:
             ["sensor", sensor], ["candidate", "—" if candidate < 0 else candidate],
             ["target samples seen", f"{report.sees[index]:.1%}"],
             ["footprint on target plane", f"{area:.1f} m²"],
+            [f"floor at ≥ {report.required_density:g} px/m by it", f"{share:.1%}"],
             ["frontal range per level", ranges]]
     table = "<table><tbody>" + "".join(
         f"<tr><th>{html.escape(a)}</th><td>{html.escape(str(b))}</td></tr>" for a, b in rows
