@@ -80,6 +80,8 @@ def test_view_sees_the_pillar_walls_and_floor() -> None:
     assert {WALL, OBSTACLE, FLOOR} <= kinds
     centre = view.distance[view.frame.height // 2, view.frame.width // 2]
     assert centre == pytest.approx(5.95, abs=0.01)  # the pillar's west face at x = 6
+    assert view.kind[view.frame.height // 2, view.frame.width // 2] == OBSTACLE
+    assert view.kind[view.frame.height // 2, 2] == WALL  # the left edge looks at the wall
 
 
 def test_person_marker_sits_at_the_dori_range() -> None:
