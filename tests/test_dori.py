@@ -82,6 +82,7 @@ def test_cells_behind_the_pillar_are_missed_because_of_the_obstacle() -> None:
     behind = (xy[:, 0] > 8) & (np.abs(xy[:, 1] - 4) < 0.6)
     assert np.all(reasons.reason[behind] == REASONS.index("obstacle"))
     assert np.all(reasons.missed[behind] == 1)
+    assert reasons.obstacles == ["pillar"]  # named as in the study file
     beside = (xy[:, 0] < 0.3) & (np.abs(xy[:, 1] - 8) < 1)
     assert np.all(reasons.reason[beside] == REASONS.index("out of view"))
     front = (np.abs(xy[:, 0] - 3) < 0.3) & (np.abs(xy[:, 1] - 4) < 0.3)

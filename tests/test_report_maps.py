@@ -33,6 +33,7 @@ def test_legends_name_cameras_reasons_and_levels() -> None:
     assert texts[0] == (f"1: fire-i, h 1.50 m, yaw {np.degrees(cameras.yaw[0]):.0f}°, "
                         "tilt 0°")
     assert any(t.startswith("missed (< 1×): ") for t in texts[3:])
+    assert "missed (< 1×): obstacle (pillar)" in texts
     plt.close(figure)
     figure, ax = plt.subplots()
     plot_dori(dori, study.environment, cameras, ax=ax)

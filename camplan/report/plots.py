@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -217,12 +217,14 @@ _REASON_STYLE = {"obstacle": ("////", "tab:brown"), "furniture": ("\\\\\\\\", "t
 class OcclusionReasons:
     """Per floor cell of ``grid``: ``missed`` (P,) the fraction of its target samples seen by
     fewer than ``k`` cameras at the required density, and ``reason`` (P,) an index into
-    :data:`REASONS` (−1 where nothing is missed)."""
+    :data:`REASONS` (−1 where nothing is missed); ``obstacles`` names the obstacles that hide
+    the cells marked "obstacle"."""
 
     grid: FloorGrid
     missed: np.ndarray
     reason: np.ndarray
     k: int
+    obstacles: list[str] = field(default_factory=list)
 
 
 def occlusion_reasons(environment: Environment, cameras: CandidateTable, dori: DoriMap,
@@ -234,7 +236,7 @@ def occlusion_reasons(environment: Environment, cameras: CandidateTable, dori: D
     Embree scene), the target faces away (angle of view), or it is too few pixels; cameras
     that do not frame the spot give "out of view". A sample's reason is the commonest among
     its cameras, a cell's the commonest among its missed samples."""
-    from camplan.report.views import FURNITURE, OBSTACLE, WALL, RayCaster
+    from camplan.report.views import FURNITURE, OBSTACLE, WALL, RayCaster, obstacle_of_face
     from camplan.visibility import explain_pairs
 
     samples, m = dori.samples, len(cameras)
@@ -244,8 +246,8 @@ def occlusion_reasons(environment: Environment, cameras: CandidateTable, dori: D
                                                 indexing="ij"))
     offset = positions[pos] - cameras.position[cam]
     distance = np.linalg.norm(offset, axis=1)
-    hit, kind, _ = RayCaster(environment).cast(cameras.position[cam],
-                                               offset / distance[:, None])
+    hit, kind, _, face = RayCaster(environment).cast(cameras.position[cam],
+                                                     offset / distance[:, None])
     blocker = np.full((m, len(positions)), -1)
     blocked = hit < distance - 1e-3
     code = np.full(8, REASONS.index("wall"))  # floor and ceiling count as walls
@@ -271,7 +273,14 @@ def occlusion_reasons(environment: Environment, cameras: CandidateTable, dori: D
     missed = np.bincount(samples.position_index, weights=~covered,
                          minlength=len(positions)) / np.bincount(samples.position_index)
     reason = np.where(missed > 0, np.argmax(per_cell, axis=1), -1)
-    return OcclusionReasons(dori.grid, missed, reason, dori.k)
+    # which obstacles hide the cells marked "obstacle", by name
+    hider = np.full(len(face), -1)
+    by_obstacle = blocked & (kind == OBSTACLE)
+    hider[by_obstacle] = obstacle_of_face(environment)[face[by_obstacle]]
+    marked = (reason == REASONS.index("obstacle")) & (missed >= 0.5)
+    hiders = np.unique(hider.reshape(m, -1)[:, marked])
+    names = [environment.obstacles[i].name for i in hiders[hiders >= 0]]
+    return OcclusionReasons(dori.grid, missed, reason, dori.k, names)
 
 
 def plot_reasons(reasons: OcclusionReasons, ax: Axes, threshold: float = 0.5) -> Axes:
@@ -297,8 +306,10 @@ def reason_handles(reasons: OcclusionReasons) -> list:
     for index, name in enumerate(REASONS):
         if index in present:
             hatch, colour = _REASON_STYLE[name]
+            named = f" ({', '.join(reasons.obstacles)})" if name == "obstacle" and \
+                reasons.obstacles else ""
             handles.append(Rectangle((0, 0), 1, 1, fill=False, hatch=hatch, edgecolor=colour,
-                                     label=f"missed (< {reasons.k}×): {name}"))
+                                     label=f"missed (< {reasons.k}×): {name}{named}"))
     return handles
 
 

@@ -60,7 +60,7 @@ def clipped_frustum_mesh(caster: RayCaster, cameras: CandidateTable, index: int,
     length = depth * np.linalg.norm(rays, axis=1)  # the image plane at ``depth`` is flat
     rays /= np.linalg.norm(rays, axis=1, keepdims=True)
     apex = cameras.position[index]
-    hit, _, _ = caster.cast(np.broadcast_to(apex, rays.shape), rays)
+    hit, _, _, _ = caster.cast(np.broadcast_to(apex, rays.shape), rays)
     far = apex + rays * np.minimum(hit, length)[:, None]
     vertices = np.vstack([apex, far])
     grid_id = 1 + np.arange(rows * columns).reshape(rows, columns)

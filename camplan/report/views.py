@@ -44,6 +44,16 @@ def surface_kinds(environment: Environment) -> np.ndarray:
                      [walls, sum(obstacle_faces), sum(furniture_faces)]).astype(np.int8)
 
 
+def obstacle_of_face(environment: Environment) -> np.ndarray:
+    """(F,) index into ``environment.obstacles`` of each triangle of ``environment.mesh``
+    (−1 for walls and loaded meshes), in the order of :func:`surface_kinds`."""
+    counts = [len(o.mesh().faces) for o in environment.obstacles]
+    index = np.full(len(environment.mesh.faces), -1, dtype=np.int64)
+    first = int(np.sum(surface_kinds(environment) == WALL))
+    index[first:first + sum(counts)] = np.repeat(np.arange(len(counts)), counts)
+    return index
+
+
 class RayCaster:
     """First hits of rays against an environment: its mesh through Embree, plus the floor and
     ceiling planes. Coordinates are shifted to the mesh's corner before Embree's float32."""
@@ -62,10 +72,11 @@ class RayCaster:
             np.float32), indices=np.asarray(mesh.faces, dtype=np.int32))
 
     def cast(self, origins: np.ndarray, directions: np.ndarray
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """For rays (n, 3) from ``origins`` along unit ``directions``: ``(distance, kind,
-        normal)`` — metres to the first hit (inf for none), its surface kind (n,) and the unit
-        surface normal (n, 3)."""
+        normal, face)`` — metres to the first hit (inf for none), its surface kind (n,), the
+        unit surface normal (n, 3) and the mesh triangle hit (n,; −1 for the floor, the ceiling
+        or nothing)."""
         origins = np.asarray(origins, dtype=np.float64).reshape(-1, 3)
         directions = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
         n = len(origins)
@@ -85,7 +96,8 @@ class RayCaster:
             distance[nearer] = t[nearer]
             kind[nearer] = plane_kind
             normal[nearer] = [0.0, 0.0, 1.0]
-        return distance, kind, normal
+            face[nearer] = -1
+        return distance, kind, normal, face
 
 
 @dataclass(frozen=True)
@@ -142,7 +154,7 @@ def render_view(caster: RayCaster, cameras: CandidateTable, index: int,
     frame = view_frame(cameras, index, width)
     rays = pixel_rays(cameras, index, frame)
     origins = np.broadcast_to(cameras.position[index], rays.shape)
-    distance, kind, normal = caster.cast(origins, rays)
+    distance, kind, normal, _ = caster.cast(origins, rays)
     facing = np.abs(np.einsum("ij,ij->i", normal, rays))
     span = max(np.ptp(caster.environment.mesh.bounds[:, :2], axis=0).max(), 1.0)
     fog = np.clip(np.where(np.isfinite(distance), distance, span) / span, 0, 1)
@@ -217,7 +229,7 @@ def save_view_png(path: str | Path, view: CameraView, cameras: CandidateTable, i
         if not np.all(depth > 0):
             continue
         face = np.array([[*corners[:2].mean(axis=0)[:2], target_height]])
-        hit, _, _ = caster.cast(cameras.position[index][None],
+        hit, _, _, _ = caster.cast(cameras.position[index][None],
                                 (face - cameras.position[index]) / distance)
         hidden = bool(hit[0] < distance - 1e-3)
         if hidden and not always:
