@@ -46,7 +46,8 @@ def report(tmp_path_factory):
     tmp_path = tmp_path_factory.mktemp("report")
     html, pdf, exports = tmp_path / "r.html", tmp_path / "r.pdf", tmp_path / "exports"
     arguments = ["report", str(ROOM10), str(_placement(tmp_path)), "--out", str(html),
-                 "--exports", str(exports), "--samples", "3000", "--json"]
+                 "--exports", str(exports), "--views", str(tmp_path / "views"),
+                 "--samples", "3000", "--json"]
     if find_chromium() is not None:
         arguments += ["--pdf", str(pdf)]
     result = runner.invoke(app, arguments)
@@ -69,6 +70,8 @@ def test_report_html_sections_and_exports(report) -> None:
     assert len(re.findall(r'src="data:image/png;base64,', page)) == 2 + len(CANDIDATES)
     assert sorted(p.name for p in exports.iterdir()) == [
         "cameras.csv", "cameras.dxf", "cameras.geojson", "scene.glb"]
+    views = sorted(p.name for p in (html.parent / "views").iterdir())
+    assert views == [f"camera_{i + 1}.png" for i in range(len(CANDIDATES))]
 
 
 def test_report_pdf_printed_by_chromium(report) -> None:
