@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 
-class StudyError(ValueError):
-    """A study file (or an object built from one) is invalid.
+class InputError(ValueError):
+    """Bad input from a user: a file, an option or an object built from them.
 
-    The message is always one line: ``FILE: FIELD: PROBLEM``, so the CLI can print it as is.
+    The message is always one line: ``FILE-OR-OPTION: FIELD: PROBLEM``, so the CLI can print it
+    as is (``camplan: `` in front, exit status 2).
     """
 
     def __init__(self, problem: str, *, field: str = "", path: str | None = None) -> None:
@@ -19,9 +20,21 @@ class StudyError(ValueError):
         parts = [p for p in (self.path, self.field) if p]
         return ": ".join([*parts, self.problem])
 
-    def with_path(self, path: str) -> StudyError:
-        """The same error, attributed to ``path`` (the study file)."""
-        return StudyError(self.problem, field=self.field, path=path)
+    def with_path(self, path: str) -> InputError:
+        """The same error, attributed to ``path`` (the file it came from)."""
+        return type(self)(self.problem, field=self.field, path=path)
+
+
+class StudyError(InputError):
+    """A study or placement file (or an object built from one) is invalid."""
+
+
+class MatrixFileError(InputError):
+    """A visibility-matrix file (.npz) is missing, corrupt or inconsistent."""
+
+
+class SizeError(InputError):
+    """The work a study asks for is over a documented size limit (see `camplan.sizing`)."""
 
 
 def field_path(location: tuple) -> str:

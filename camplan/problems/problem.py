@@ -36,6 +36,7 @@ from camplan.problems.families import (
     _index_sets_to_matrix,
     partial_coverage,
 )
+from camplan.csr import check_csr_structure
 
 __all__ = ["Feasibility", "Problem", "UnreachableSamplesError"]
 
@@ -91,6 +92,8 @@ def _readonly(array: np.ndarray) -> np.ndarray:
 def _as_csr(matrix: Any) -> sp.csr_matrix:
     """Canonical CSR float64 copy: sorted indices, no explicit zeros, no duplicates."""
     if sp.issparse(matrix):
+        if matrix.format in ("csr", "csc"):  # raw compressed arrays are not checked by scipy
+            check_csr_structure(matrix if matrix.format == "csr" else matrix.T)
         result = sp.csr_matrix(matrix, dtype=np.float64, copy=True)
     else:
         dense = np.asarray(matrix, dtype=np.float64)

@@ -17,6 +17,7 @@ from camplan.progress import progress_bar
 from camplan.targets import TargetSamples
 from camplan.visibility.backends import DEFAULT_TOLERANCE, make_backend
 from camplan.visibility.conditions import CameraArrays, orientation_stage, position_stage_block
+from camplan.visibility.matrix_file import read_matrix_arrays
 
 #: Target-level pairs evaluated at once; bounds the builder's memory (about 0.5 kB a pair).
 DEFAULT_PAIRS_PER_CHUNK = 1 << 20
@@ -127,22 +128,23 @@ class VisibilityMatrix:
 
     @classmethod
     def load(cls, path: str | Path) -> VisibilityMatrix:
-        """Read a matrix written by :meth:`save`."""
-        with np.load(Path(path), allow_pickle=False) as f:
-            matrix = sp.csr_matrix((f["data"], f["indices"], f["indptr"]),
-                                   shape=tuple(int(s) for s in f["shape"]))
-            types = [CameraType(str(name), int(row[0]), int(row[1]), *map(float, row[2:]))
-                     for name, row in zip(f["camera_type_name"], f["camera_type_intrinsics"],
-                                          strict=True)]
-            candidates = CandidateTable(f["candidate_position"], f["candidate_yaw"],
-                                        f["candidate_pitch"], f["candidate_type"],
-                                        f["candidate_location"], types, f["candidate_mount"])
-            half_width, angle_of_view, min_pixels, occluder, guaranteed = f["target_model"]
-            targets = TargetSamples(f["target_position"], f["target_theta"],
-                                    f["target_beta_start"], f["target_weight"],
-                                    f["target_position_index"], float(half_width),
-                                    float(angle_of_view), float(min_pixels), float(occluder),
-                                    float(guaranteed), f["target_region"])
+        """Read a matrix written by :meth:`save`; every array is checked first and a bad
+        file raises a one-line `camplan.errors.MatrixFileError` naming it."""
+        f = read_matrix_arrays(path)
+        matrix = sp.csr_matrix((f["data"], f["indices"], f["indptr"]),
+                               shape=tuple(int(s) for s in f["shape"]))
+        types = [CameraType(str(name), int(row[0]), int(row[1]), *map(float, row[2:]))
+                 for name, row in zip(f["camera_type_name"], f["camera_type_intrinsics"],
+                                      strict=True)]
+        candidates = CandidateTable(f["candidate_position"], f["candidate_yaw"],
+                                    f["candidate_pitch"], f["candidate_type"],
+                                    f["candidate_location"], types, f["candidate_mount"])
+        half_width, angle_of_view, min_pixels, occluder, guaranteed = f["target_model"]
+        targets = TargetSamples(f["target_position"], f["target_theta"],
+                                f["target_beta_start"], f["target_weight"],
+                                f["target_position_index"], float(half_width),
+                                float(angle_of_view), float(min_pixels), float(occluder),
+                                float(guaranteed), f["target_region"])
         return cls(matrix, candidates, targets)
 
 
