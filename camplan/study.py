@@ -6,14 +6,12 @@ A study is validated with pydantic; any problem is raised as a one-line
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Field,
     ValidationError,
     field_validator,
@@ -29,6 +27,8 @@ from camplan.cameras import (
 )
 from camplan.environment import Environment, EnvironmentSpec
 from camplan.errors import StudyError, field_path
+from camplan.schema import StrictSpec
+from camplan.sizing import SizeEstimate, check_size, estimate_study
 from camplan.targets import (
     TargetSamples,
     TargetSpec,
@@ -37,14 +37,13 @@ from camplan.targets import (
     sample_targets,
 )
 from camplan.visibility import VisibilityMatrix, visibility_matrix
+from camplan.yamlfile import parse_yaml, read_yaml
 
 
-class RequirementSpec(BaseModel):
+class RequirementSpec(StrictSpec):
     """What the placement must achieve: every target sample seen by ``k`` cameras, with either
     ``cameras`` (m, FIX_CAM) or a coverage fraction ``coverage`` (p, MIN_CAM); ``budget`` caps
     the total camera cost instead of their number."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     k: int = Field(1, ge=1)
     cameras: int | None = Field(None, ge=1)
@@ -58,10 +57,8 @@ class RequirementSpec(BaseModel):
         return self
 
 
-class StudySpec(BaseModel):
+class StudySpec(StrictSpec):
     """The whole study file."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: str | None = None
     description: str | None = None
@@ -112,11 +109,19 @@ class Study:
     requirement: RequirementSpec
     path: Path | None = None
     prior: TrafficPrior | None = None
+    size: SizeEstimate | None = None
 
     @classmethod
     def from_spec(cls, spec: StudySpec, base_dir: Path | str = ".", name: str = "study",
-                  path: Path | None = None) -> Study:
+                  path: Path | None = None, *, max_pairs: float | None = None,
+                  max_memory: float | None = None) -> Study:
+        """Build the study's geometry, candidates and target samples. With ``max_pairs`` or
+        ``max_memory`` (bytes), the sizes are estimated first and a `SizeError` refuses a
+        study over either limit before anything is generated (see `camplan.sizing`)."""
         environment = Environment.from_spec(spec.environment, base_dir)
+        size = estimate_study(spec, environment)
+        if max_pairs is not None or max_memory is not None:
+            check_size(size, max_pairs or math.inf, max_memory or math.inf)
         camera_types = [CameraType.from_spec(t) for t in spec.camera_types]
         candidates = generate_candidates(spec.mounts, camera_types, environment)
         targets = sample_targets(spec.targets, environment)
@@ -130,7 +135,7 @@ class Study:
                 raise StudyError(error.problem, field="targets.traffic") from None
             targets.weight = prior.sample_weights(targets)
         return cls(spec.name or name, spec, environment, camera_types, candidates, targets,
-                   spec.requirement, path, prior)
+                   spec.requirement, path, prior, size)
 
     def visibility(self, backend: str = "auto", **options) -> VisibilityMatrix:
         """Shortcut for :func:`camplan.visibility_matrix` on this study."""
@@ -149,13 +154,11 @@ class Study:
 
 def parse_study(text: str, path: str = "<study>") -> StudySpec:
     """Validate YAML text; errors become a one-line ``StudyError`` for ``path``."""
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "YAML"
-        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
-        raise StudyError(f"invalid YAML ({problem})", field=where, path=path) from None
+    return validate_study(parse_yaml(text, path), path)
+
+
+def validate_study(document: object, path: str = "<study>") -> StudySpec:
+    """Validate the parsed data of a study file; errors become a one-line ``StudyError``."""
     if not isinstance(document, dict):
         raise StudyError("a study file must be a YAML mapping", path=path)
     try:
@@ -179,13 +182,14 @@ def _is_type_tag(part: str | int) -> bool:
                                       or "[" in part)
 
 
-def load_study(path: str | Path) -> Study:
-    """Load, validate and discretize a study file (YAML)."""
+def load_study(path: str | Path, *, max_pairs: float | None = None,
+               max_memory: float | None = None) -> Study:
+    """Load, validate and discretize a study file (YAML); ``max_pairs`` / ``max_memory``
+    refuse an oversized study before generating it (see `Study.from_spec`)."""
     path = Path(path)
-    if not path.is_file():
-        raise StudyError("study file not found", path=str(path))
-    spec = parse_study(path.read_text(), str(path))
+    spec = validate_study(read_yaml(path, "study file"), str(path))
     try:
-        return Study.from_spec(spec, path.parent, name=path.stem, path=path)
+        return Study.from_spec(spec, path.parent, name=path.stem, path=path,
+                               max_pairs=max_pairs, max_memory=max_memory)
     except StudyError as error:
         raise error.with_path(str(path)) from None

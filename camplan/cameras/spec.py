@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
+
+from camplan.schema import StrictSpec
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Strict(StrictSpec, BaseModel):  # BaseModel named so linters see a pydantic model
+    """A section of the study file (see `camplan.schema.StrictSpec`)."""
 
 
 class CameraTypeSpec(_Strict):
@@ -24,7 +26,7 @@ class CameraTypeSpec(_Strict):
     vfov_deg: float | None = Field(None, gt=0, lt=180)
     focal_length_mm: float | None = Field(None, gt=0)
     pixel_pitch_um: float | None = Field(None, gt=0)
-    depth_of_field: tuple[float, float] = (0.0, math.inf)
+    depth_of_field: tuple[float, Annotated[float, Field(allow_inf_nan=True)]] = (0.0, math.inf)
     cost: float = Field(1.0, ge=0)
 
     @model_validator(mode="after")

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, Field, field_validator, model_validator
+
+from camplan.schema import StrictSpec
 
 Point2 = tuple[float, float]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Strict(StrictSpec, BaseModel):  # BaseModel named so linters see a pydantic model
+    """A section of the study file (see `camplan.schema.StrictSpec`)."""
 
 
 def _polygon(points: list[Point2]) -> list[Point2]:

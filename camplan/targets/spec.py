@@ -4,14 +4,16 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
+
+from camplan.schema import StrictSpec
 
 #: IEC 62676-4 pixel densities in px/m for the DORI levels.
 DORI_DENSITY = {"detect": 25.0, "observe": 62.5, "recognize": 125.0, "identify": 250.0}
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Strict(StrictSpec, BaseModel):  # BaseModel named so linters see a pydantic model
+    """A section of the study file (see `camplan.schema.StrictSpec`)."""
 
 
 class SamplingSpec(_Strict):
