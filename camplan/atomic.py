@@ -1,13 +1,27 @@
-"""Atomic file output: write to a temporary file beside the target, then rename into place,
-so a crash or a bad input never leaves a half-written result."""
+"""Atomic output: a file, or a whole folder of results, appears complete or not at all.
+
+`atomic_path` writes one file to a temporary name beside the target and renames it into
+place. `result_folder` does the same for a run's folder: every file is written into a staging
+folder beside ``--out``, which then replaces ``--out`` in one step (Linux ``renameat2``
+exchange; elsewhere two renames), so a reader never sees a new ``placement.yaml`` beside an
+old ``map.png``. `output_lock` refuses a second run into the same folder while one is
+writing. `check_output_folder` / `check_output_file` prove a path is usable before any work.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import errno
+import fcntl
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+from camplan.errors import InputError
 
 
 @contextmanager
@@ -41,3 +55,144 @@ def write_text(path: str | Path, text: str) -> Path:
     with atomic_path(path) as temporary:
         temporary.write_text(text)
     return Path(path)
+
+
+# ------------------------------------------------------------------ checks before any work
+def _existing_ancestor(path: Path) -> Path:
+    path = Path(os.path.abspath(path))
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _writable_folder(folder: Path, option: str, target: Path) -> None:
+    """Raise `InputError` unless files can be created in ``folder`` (or where it will be)."""
+    ancestor = _existing_ancestor(folder)
+    if not ancestor.is_dir():
+        raise InputError(f"{ancestor} is a file; no folder can be created under it",
+                         field=str(target), path=option)
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise InputError(f"{ancestor} is not writable", field=str(target), path=option)
+    try:  # access() does not know every reason (ACLs, immutable folders): try it
+        tempfile.TemporaryDirectory(dir=ancestor, prefix=".camplan-probe-").cleanup()
+    except OSError as error:
+        raise InputError(f"cannot write in {ancestor} ({error.strerror or error})",
+                         field=str(target), path=option) from None
+
+
+def check_output_folder(out: str | Path, option: str = "--out") -> Path:
+    """Prove ``out`` can receive a result folder: not a file, not under a file, writable."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError("is a file, not a folder", field=str(out), path=option)
+    _writable_folder(out.parent, option, out)
+    return out
+
+
+def check_output_file(path: str | Path, option: str, suffix: str | None = None) -> Path:
+    """Prove ``path`` can be written: the right suffix, not a folder, its folder writable."""
+    path = Path(path)
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise InputError(f"expected a {suffix} file", field=str(path), path=option)
+    if path.is_dir():
+        raise InputError("is a folder, not a file", field=str(path), path=option)
+    _writable_folder(path.parent, option, path)
+    return path
+
+
+# ------------------------------------------------------------------ a folder as a unit
+def _lock_path(out: Path) -> Path:
+    return out.parent / f".{out.name}.lock"
+
+
+def _staging_prefix(out: Path) -> str:
+    return f".{out.name}.partial-"
+
+
+@contextmanager
+def output_lock(out: str | Path, option: str = "--out") -> Iterator[None]:
+    """Hold the lock of result folder ``out``; `InputError` when another run holds it.
+
+    The lock is an advisory ``flock`` on ``.<name>.lock`` beside ``out`` (released by the
+    kernel if the process dies); leftovers of killed runs are removed once it is held.
+    """
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    lock = _lock_path(out)
+    while True:
+        handle = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as error:
+            owner = os.pread(handle, 32, 0).decode("ascii", "replace").strip() or "?"
+            os.close(handle)
+            if error.errno in (errno.EWOULDBLOCK, errno.EACCES):
+                raise InputError(f"another camplan run (pid {owner}) is writing this folder; "
+                                 f"wait for it or choose another --out", field=str(out),
+                                 path=option) from None
+            raise
+        # the file may have been removed by the previous holder between open and lock
+        if os.path.exists(lock) and os.stat(lock).st_ino == os.fstat(handle).st_ino:
+            break
+        os.close(handle)
+    try:
+        os.ftruncate(handle, 0)
+        os.pwrite(handle, f"{os.getpid()}\n".encode(), 0)
+        for stale in out.parent.glob(f"{_staging_prefix(out)}*"):
+            shutil.rmtree(stale, ignore_errors=True)
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(lock)
+        os.close(handle)
+
+
+@contextmanager
+def result_folder(out: str | Path) -> Iterator[Path]:
+    """Yield an empty staging folder beside ``out``; when the block succeeds the staging
+    folder replaces ``out`` as a whole, otherwise it is removed. Hold `output_lock` around it.
+    """
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(dir=out.parent, prefix=_staging_prefix(out)))
+    try:
+        yield staging
+        os.chmod(staging, 0o777 & ~_umask())
+        _swap_into_place(staging, out)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)  # the new files, or the previous run's
+
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _exchange(first: Path, second: Path) -> bool:
+    """Swap two paths atomically (Linux renameat2); False when the system cannot."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                          ctypes.c_uint]
+    if renameat2(_AT_FDCWD, os.fsencode(first), _AT_FDCWD, os.fsencode(second),
+                 _RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(code, os.strerror(code), str(second))
+
+
+def _swap_into_place(staging: Path, out: Path) -> None:
+    """Make ``staging`` be ``out``; the previous ``out`` ends up at ``staging``."""
+    if not out.exists():
+        os.rename(staging, out)
+        return
+    if _exchange(staging, out):
+        return
+    aside = out.parent / f"{_staging_prefix(out)}old-{os.getpid()}"
+    os.rename(out, aside)
+    os.rename(staging, out)
+    os.rename(aside, staging)

@@ -47,3 +47,12 @@ def field_path(location: tuple) -> str:
         else:
             text += f".{part}" if text else str(part)
     return text
+
+
+class InfeasibleError(Exception):
+    """The problem is proven infeasible (the CLI's exit status 1). One-line message."""
+
+
+class NoAnswerError(Exception):
+    """A solver returned no placement without proving infeasibility (time limit, solver
+    error): the CLI's exit status 3. One-line message."""

@@ -4,6 +4,7 @@ matrix build, figures and JSON output."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -12,22 +13,91 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from camplan.atomic import atomic_path
-from camplan.errors import StudyError
+from camplan.atomic import atomic_path, check_output_file
+from camplan.commands._contract import echo_line, run_stage
+from camplan.errors import InfeasibleError, InputError
+from camplan.sizing import DEFAULT_MAX_MEMORY, DEFAULT_MAX_PAIRS
 
 console = Console()
 
-StudyArgument = Annotated[Path, typer.Argument(help="study file (YAML)")]
-PlacementArgument = Annotated[Path, typer.Argument(help="placement file (YAML)")]
-BackendOption = Annotated[str, typer.Option(help="occlusion backend: auto, embree or fcl")]
+
+def _finite(low: float | None = None, high: float | None = None, low_open: bool = False):
+    """A click callback refusing NaN, infinity and values outside [low, high]."""
+
+    def check(value: float | None) -> float | None:
+        if value is None:
+            return value
+        if not math.isfinite(value):
+            raise typer.BadParameter(f"must be a finite number, got {value}")
+        if low is not None and (value < low or (low_open and value == low)):
+            raise typer.BadParameter(f"must be {'>' if low_open else '>='} {low:g}, got "
+                                     f"{value:g}")
+        if high is not None and value > high:
+            raise typer.BadParameter(f"must be <= {high:g}, got {value:g}")
+        return value
+
+    return check
+
+
+def _bytes_option(text: str | None) -> float | None:
+    if text is None:
+        return None
+    units = {"": 1, "K": 1e3, "M": 1e6, "G": 1e9, "T": 1e12}
+    number, unit = text.strip().upper().rstrip("B"), ""
+    if number and number[-1] in units:
+        number, unit = number[:-1], number[-1]
+    try:
+        value = float(number) * units[unit]
+    except ValueError:
+        raise typer.BadParameter(f"expected bytes such as 4G or 500M, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise typer.BadParameter(f"must be a positive size, got {text!r}")
+    return value
+
+
+StudyArgument = Annotated[Path, typer.Argument(metavar="STUDY", help="study file (YAML)",
+                                               show_default=False)]
+PlacementArgument = Annotated[Path, typer.Argument(metavar="PLACEMENT",
+                                                   help="placement file (YAML)",
+                                                   show_default=False)]
+BackendOption = Annotated[str, typer.Option(metavar="NAME",
+                                            help="occlusion backend: auto, embree or fcl")]
 JsonOption = Annotated[bool, typer.Option("--json", help="print a JSON summary on stdout")]
-SeedOption = Annotated[int, typer.Option(help="seed of every random choice")]
-SamplesOption = Annotated[int, typer.Option(help="Monte-Carlo samples for η")]
+SeedOption = Annotated[int, typer.Option(metavar="N", min=0,
+                                         help="seed of every random choice (>= 0)")]
+SamplesOption = Annotated[int, typer.Option(metavar="N", min=1,
+                                            help="Monte-Carlo samples for η")]
+CamerasOption = Annotated[int | None, typer.Option(metavar="M", min=1,
+                                                   help="FIX_CAM: at most m cameras")]
+KOption = Annotated[int | None, typer.Option(metavar="K", min=1,
+                                             help="coverage multiplicity")]
+TimeLimitOption = Annotated[float, typer.Option(metavar="S", callback=_finite(0, low_open=True),
+                                                help="solver time limit, seconds")]
+MaxPairsOption = Annotated[float, typer.Option(
+    metavar="N", callback=_finite(1), help="refuse studies with more candidate × target pairs "
+                                           "(also Monte-Carlo samples × cameras)")]
+MaxMemoryOption = Annotated[str | None, typer.Option(
+    metavar="BYTES", help=f"refuse studies whose matrix needs more memory, e.g. 8G "
+                          f"[default: {DEFAULT_MAX_MEMORY / 2**30:g} GiB]")]
+OutFolderOption = Annotated[Path, typer.Option(metavar="DIR", help="output folder")]
+
+
+def finite_option(low: float | None = None, high: float | None = None, low_open: bool = False):
+    """Callback for a float option: finite and within the bounds (see `_finite`)."""
+    return _finite(low, high, low_open)
 
 
 def fail(message: str, code: int = 2) -> None:
-    typer.echo(f"camplan: {message}", err=True)
-    raise typer.Exit(code)
+    """Stop with one line (``camplan: message``) and exit status ``code``."""
+    if code == 1:
+        raise InfeasibleError(message)
+    raise InputError(message)
+
+
+def warn_all(lines: list[str] | tuple[str, ...]) -> None:
+    """Print each warning as one line on stderr."""
+    for line in lines:
+        echo_line(f"warning: {line}")
 
 
 def say(as_json: bool, *renderables: Any) -> None:
@@ -37,37 +107,47 @@ def say(as_json: bool, *renderables: Any) -> None:
         target.print(renderable)
 
 
-def load(study_path: Path):
+def load(study_path: Path, max_pairs: float = DEFAULT_MAX_PAIRS,
+         max_memory: str | None = None):
+    """Load a study, refusing it (exit 2) when its estimated size is over the limits."""
     from camplan.study import load_study
 
-    try:
-        return load_study(study_path)
-    except StudyError as error:
-        fail(str(error))
+    memory = _bytes_option(max_memory) if max_memory is not None else DEFAULT_MAX_MEMORY
+    return run_stage(lambda: load_study(study_path, max_pairs=max_pairs, max_memory=memory))
 
 
 def build_matrix(study, backend: str = "auto"):
-    try:
-        return study.visibility(backend=backend)
-    except (ValueError, RuntimeError) as error:
-        fail(f"--backend: {error}")
+    """The study's visibility matrix (Ctrl-C stops it within a fraction of a second)."""
+    return run_stage(lambda: study.visibility(backend=backend))
 
 
-def check_solver(name: str) -> None:
+def check_backend(name: str) -> None:
+    from camplan.visibility.backends import available_backends
+
+    usable = available_backends()
+    if name != "auto" and name not in usable:
+        fail(f"--backend: {name!r} is not available here (choose auto or "
+             f"{', '.join(usable) or 'none'})")
+    if not usable:
+        fail("--backend: no occlusion backend is installed (embreex or python-fcl)")
+
+
+def check_solver(name: str, option: str = "--solver") -> None:
     from camplan.solvers import available
 
     status = available()
     if name not in status:
         names = ", ".join(n for n in status if "(" not in n)
-        fail(f"--solver: unknown solver {name!r} (choose from {names})")
+        fail(f"{option}: unknown solver {name!r} (choose from {names})")
     ok, why = status[name]
     if not ok:
-        fail(f"--solver: {why}")
+        fail(f"{option}: {name}: {why}")
 
 
 def check_suffix(path: Path | None, suffix: str, option: str) -> None:
-    if path is not None and path.suffix.lower() != suffix:
-        fail(f"{option}: {path}: expected a {suffix} file")
+    """Prove an output file option is usable before any work (suffix, folder writable)."""
+    if path is not None:
+        check_output_file(path, option, suffix)
 
 
 def new_figure(environment, width: float = 9.0):
@@ -111,39 +191,56 @@ def key_value_table(title: str, rows: list[tuple[str, str]]) -> Table:
 
 
 def make_problem(study, vm, cameras: int | None, coverage: float | None, k: int | None,
-             drop_unreachable: bool):
+                 drop_unreachable: bool):
+    """The problem of the study's requirement with the options' overrides."""
     from camplan.problems import Problem
 
     if cameras is not None and coverage is not None:
-        fail("--cameras and --coverage exclude each other")
+        fail("--cameras: --cameras and --coverage exclude each other")
     sense = "fix" if cameras is not None else ("min" if coverage is not None else None)
+    given = [name for name, value in (("--cameras", cameras), ("--coverage", coverage),
+                                      ("--k", k)) if value is not None]
     try:
         problem = Problem.from_visibility(vm, study.requirement, sense=sense, k=k,
                                           cameras=cameras, coverage=coverage)
     except ValueError as error:
-        fail(f"{study.path}: requirement: {error}")
+        fail(f"{given[0] if given else f'{study.path}: requirement'}: {error}")
     if drop_unreachable and problem.sense == "min":
         problem = problem.drop_unreachable()
     return problem
 
 
-def run_solver(problem, solver: str, time_limit: float | None, seed: int, bound: str | None):
+def run_solver(problem, solver: str, time_limit: float | None, seed: int, bound: str | None,
+               study_path: Path | None = None, progress=None):
+    """Solve in a stage Ctrl-C can stop; a solver that supports it reports ``progress``
+    (seconds, objective, bound) and keeps its incumbent when stopped."""
+    import inspect
+
     from camplan.problems import UnreachableSamplesError
     from camplan.solvers import solve
 
+    options = {}
+    if progress is not None and "progress" in inspect.signature(solve).parameters:
+        options["progress"] = progress
     try:
-        return solve(problem, solver, time_limit=time_limit, seed=seed, bound=bound)
+        return run_stage(lambda: solve(problem, solver, time_limit=time_limit, seed=seed,
+                                       bound=bound, **options), keeps_result=True)
     except UnreachableSamplesError as error:
-        fail(f"{error} (or pass --drop-unreachable)", code=1)
+        fail(f"{study_path or 'problem'}: targets: {len(error.indices)} of "
+             f"{problem.n_targets} target samples cannot be seen by k = {problem.k} "
+             f"candidates, so no placement covers them all (proven); lower --k or pass "
+             f"--drop-unreachable to leave them out", code=1)
     except ValueError as error:  # a solver that does not handle this problem
-        fail(f"--solver: {error}")
+        fail(f"--solver: {solver}: {error}")
 
 
 def estimate_eta(study, placement, samples: int, seed: int, k: int | None):
+    """Monte-Carlo η in a stage Ctrl-C can stop."""
     from camplan.evaluation import monte_carlo
 
     map_cell = (study.spec.targets.sampling.spacing or 1.0) / 2
-    return monte_carlo(study, placement, samples=samples, seed=seed, k=k, map_cell=map_cell)
+    return run_stage(lambda: monte_carlo(study, placement, samples=samples, seed=seed, k=k,
+                                         map_cell=map_cell, progress=False))
 
 
 def placement_map(study, cameras, estimate, path: Path, title: str) -> None:

@@ -8,24 +8,35 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from camplan.atomic import write_text
+from camplan.atomic import check_output_folder, output_lock, result_folder, write_text
 from camplan.commands._common import (
+    CamerasOption,
     JsonOption,
+    KOption,
+    MaxMemoryOption,
+    MaxPairsOption,
+    OutFolderOption,
     SamplesOption,
     SeedOption,
     StudyArgument,
+    TimeLimitOption,
     build_matrix,
     check_solver,
     dumps,
     estimate_eta,
     fail,
+    finite_option,
     key_value_table,
     load,
     make_problem,
     placement_map,
     run_solver,
     say,
+    warn_all,
 )
+from camplan.errors import NoAnswerError
+from camplan.report.summary import add_eta, optimize_summary, summary_markdown
+from camplan.sizing import DEFAULT_MAX_PAIRS
 
 
 def _result_table(summary: dict) -> Table:
@@ -43,70 +54,112 @@ def _result_table(summary: dict) -> Table:
     return key_value_table(f"{summary['study']}: {summary['solver']}", rows)
 
 
+def _stopped(result) -> None:
+    """Ctrl-C during the solve: say what the solver had, write nothing, exit 130."""
+    from camplan.commands._contract import echo_line
+
+    if result is not None and result.has_placement:
+        gap = f"{result.gap:.2%}" if result.gap is not None else "—"
+        echo_line(f"interrupted (Ctrl-C) during the solve; the solver's incumbent: "
+                  f"{result.chosen.size} cameras, objective {result.objective:.6g}, bound "
+                  f"{result.bound if result.bound is not None else '—'}, gap {gap} "
+                  f"(status {result.status}); nothing written")
+    else:
+        echo_line("interrupted (Ctrl-C) during the solve, before any incumbent; nothing "
+                  "written")
+    raise typer.Exit(130)
+
+
+def _progress_printer(as_json: bool):
+    """A ``progress(seconds, objective, bound)`` callback printing one stderr line at most
+    every second; None under --json (quiet)."""
+    if as_json:
+        return None
+    last = [-1.0]
+
+    def show(seconds: float, objective: float | None, bound: float | None) -> None:
+        if seconds - last[0] >= 1.0:
+            last[0] = seconds
+            shown = ["—" if v is None else f"{v:.6g}" for v in (objective, bound)]
+            typer.echo(f"  {seconds:7.1f} s  incumbent {shown[0]}  bound {shown[1]}",
+                       err=True)
+
+    return show
+
+
 def optimize(
     study_path: StudyArgument,
-    solver: Annotated[str, typer.Option(help="solver name (see `camplan solvers`)")] = "bip",
-    cameras: Annotated[int | None, typer.Option(help="FIX_CAM: at most m cameras")] = None,
-    coverage: Annotated[float | None, typer.Option(help="MIN_CAM: cover a fraction p")] = None,
-    k: Annotated[int | None, typer.Option(help="coverage multiplicity")] = None,
-    time_limit: Annotated[float, typer.Option(help="solver time limit, seconds")] = 30.0,
+    solver: Annotated[str, typer.Option(metavar="NAME",
+                                        help="solver name (see `camplan solvers`)")] = "bip",
+    cameras: CamerasOption = None,
+    coverage: Annotated[float | None, typer.Option(
+        metavar="P", callback=finite_option(0, 1, low_open=True),
+        help="MIN_CAM: cover a fraction p (0 < p <= 1)")] = None,
+    k: KOption = None,
+    time_limit: TimeLimitOption = 30.0,
     seed: SeedOption = 0,
-    bound: Annotated[str | None, typer.Option(help="also compute a bound: lp or sdp")] = None,
+    bound: Annotated[str | None, typer.Option(metavar="lp|sdp",
+                                              help="also compute a bound: lp or sdp")] = None,
     samples: SamplesOption = 50_000,
     drop_unreachable: Annotated[bool, typer.Option(
         help="MIN_CAM: drop samples no candidate set can see k times")] = False,
-    out: Annotated[Path, typer.Option(help="output folder")] = Path("results/optimize"),
+    out: OutFolderOption = Path("results/optimize"),
+    max_pairs: MaxPairsOption = DEFAULT_MAX_PAIRS,
+    max_memory: MaxMemoryOption = None,
     as_json: JsonOption = False,
 ) -> None:
     """Choose cameras for a study; write placement.yaml, map.png, summary.json, summary.md."""
+    from camplan import interrupt
     from camplan.report.placement import write_placement
+    from camplan.sizing import check_monte_carlo
+    from camplan.suspicious import problem_warnings, study_warnings
 
     check_solver(solver)
     if bound is not None and bound not in ("lp", "sdp"):
         fail(f"--bound: expected lp or sdp, got {bound!r}")
-    study = load(study_path)
-    vm = build_matrix(study)
-    problem = make_problem(study, vm, cameras, coverage, k, drop_unreachable)
-    result = run_solver(problem, solver, time_limit, seed, bound)
-    summary = {"study": study.name, "solver": solver, "problem": repr(problem),
-               "sense": problem.sense, "k": problem.k, "status": result.status,
-               "cameras": int(result.chosen.size), "chosen": result.chosen.tolist(),
-               "objective": result.objective, "bound": result.bound, "gap": result.gap,
-               "seconds": result.seconds, "eta": None, "eta_ci": None, "samples": samples,
-               "seed": seed}
-    if not result.has_placement:
-        if as_json:
-            typer.echo(dumps(summary))
-        fail(f"{study_path}: {solver} found no feasible placement ({result.status}"
-              f"{': ' + result.message if result.message else ''})", code=1)
-    estimate = estimate_eta(study, result, samples, seed, problem.k)
-    summary.update(eta=estimate.eta, eta_ci=list(estimate.ci))
-    out.mkdir(parents=True, exist_ok=True)
-    write_placement(out / "placement.yaml", study, result.chosen, {
-        "solver": solver, "status": result.status, "objective": result.objective,
-        "bound": result.bound, "eta": round(estimate.eta, 6)})
-    placement_map(study, study.candidates.subset(result.chosen), estimate, out / "map.png",
-                   f"{study.name}: {result.chosen.size} cameras, {solver} — {estimate}")
-    write_text(out / "summary.json", dumps(summary) + "\n")
-    write_text(out / "summary.md", _summary_markdown(summary))
+    if cameras is not None and coverage is not None:
+        fail("--cameras: --cameras and --coverage exclude each other")
+    check_output_folder(out)
+    with output_lock(out):
+        study = load(study_path, max_pairs, max_memory)
+        m = cameras or (None if coverage is not None else study.requirement.cameras)
+        check_monte_carlo(samples, m or len(study.candidates), max_pairs)
+        warnings = study_warnings(study)
+        warn_all(warnings)
+        vm = build_matrix(study)
+        problem = make_problem(study, vm, cameras, coverage, k, drop_unreachable)
+        late = problem_warnings(problem, problem.cameras if problem.sense == "fix" else None)
+        warn_all(late)
+        warnings += late
+        result = run_solver(problem, solver, time_limit, seed, bound, study_path,
+                            _progress_printer(as_json))
+        if interrupt.requested():
+            _stopped(result)
+        summary = optimize_summary(study, solver, problem, result, samples, seed, warnings)
+        if not result.has_placement:
+            if as_json:
+                typer.echo(dumps(summary))
+            why = f"{result.status}{': ' + result.message if result.message else ''}"
+            if result.status == "infeasible":
+                fail(f"{study_path}: requirement: {solver} proved that no placement meets it "
+                     f"({why})", code=1)
+            raise NoAnswerError(f"{study_path}: {solver} found no placement ({why}); try a "
+                                f"longer --time-limit or another --solver")
+        estimate = estimate_eta(study, result, samples, seed, problem.k)
+        summary = add_eta(summary, estimate)
+        with result_folder(out) as staging:
+            write_placement(staging / "placement.yaml", study, result.chosen, {
+                "solver": solver, "status": result.status, "objective": result.objective,
+                "bound": result.bound, "eta": round(estimate.eta, 6)})
+            placement_map(study, study.candidates.subset(result.chosen), estimate,
+                          staging / "map.png",
+                          f"{study.name}: {result.chosen.size} cameras, {solver} — {estimate}")
+            write_text(staging / "summary.json", dumps(summary) + "\n")
+            write_text(staging / "summary.md", summary_markdown(summary))
     if as_json:
         typer.echo(dumps(summary))
     say(as_json, _result_table(summary),
-         f"wrote {out}/placement.yaml, map.png, summary.json, summary.md")
-
-
-def _summary_markdown(summary: dict) -> str:
-    lines = [f"# {summary['study']} — {summary['solver']}", "", "| quantity | value |", "|---|---|"]
-    shown = dict(summary)
-    if summary["gap"] is not None:
-        shown["gap"] = f"{summary['gap']:.2%}"
-    if summary["eta_ci"] is not None:
-        shown["eta_ci"] = "{:.4f}–{:.4f}".format(*summary["eta_ci"])
-    for key in ("problem", "status", "cameras", "objective", "bound", "gap", "seconds", "eta",
-                "eta_ci", "samples", "seed"):
-        value = shown[key]
-        lines.append(f"| {key} | {f'{value:.6g}' if isinstance(value, float) else value} |")
-    return "\n".join(lines) + "\n\n![placement map](map.png)\n"
+        f"wrote {out}/placement.yaml, map.png, summary.json, summary.md")
 
 
 def register(app: typer.Typer) -> None:

@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
+from camplan.csr import check_csr_structure
 from camplan.problems.families import (
     Connectivity,
     Localization,
@@ -36,7 +37,6 @@ from camplan.problems.families import (
     _index_sets_to_matrix,
     partial_coverage,
 )
-from camplan.csr import check_csr_structure
 
 __all__ = ["Feasibility", "Problem", "UnreachableSamplesError"]
 

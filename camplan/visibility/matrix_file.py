@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from camplan.errors import MatrixFileError
 from camplan.csr import check_csr_structure
+from camplan.errors import MatrixFileError
 
 #: Array name → (kind, trailing shape): kind "i" integer, "f" float, "u" text; the leading
 #: dimension is checked against the matrix (rows M, columns N, camera types T).
