@@ -76,9 +76,15 @@ TimeLimitOption = Annotated[float, typer.Option(metavar="S", callback=_finite(0,
 MaxPairsOption = Annotated[float, typer.Option(
     metavar="N", callback=_finite(1), help="refuse studies with more candidate × target pairs "
                                            "(also Monte-Carlo samples × cameras)")]
+def _check_bytes(text: str | None) -> str | None:
+    _bytes_option(text)
+    return text
+
+
 MaxMemoryOption = Annotated[str | None, typer.Option(
-    metavar="BYTES", help=f"refuse studies whose matrix needs more memory, e.g. 8G "
-                          f"[default: {DEFAULT_MAX_MEMORY / 2**30:g} GiB]")]
+    metavar="BYTES", callback=_check_bytes,
+    help=f"refuse studies whose matrix needs more memory, e.g. 8G "
+         f"[default: {DEFAULT_MAX_MEMORY / 2**30:g} GiB]")]
 OutFolderOption = Annotated[Path, typer.Option(metavar="DIR", help="output folder")]
 
 

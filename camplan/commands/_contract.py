@@ -14,8 +14,8 @@ import threading
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
-import click
 import typer
+from typer._click import exceptions as click  # typer vendors click; these are its errors
 from typer.core import TyperGroup
 
 from camplan import interrupt
@@ -40,22 +40,53 @@ def echo_line(text: str) -> None:
     typer.echo(f"camplan: {' '.join(str(text).split())}", err=True)
 
 
-def _usage_line(error: click.UsageError) -> str:
+def _usage_line(error: Exception) -> str:
     message = error.format_message().rstrip(".")
+    if isinstance(error, click.MissingParameter):
+        return f"{_usage_name(error.param)}: missing"
     if isinstance(error, click.BadParameter) and error.param is not None:
-        hint = error.param.get_error_hint(error.ctx) if error.ctx else error.param.name
-        name = hint.split(" / ")[0].strip("'\"")
+        name = _usage_name(error.param)
         message = message.split(": ", 1)[-1] if message.startswith("Invalid value") else message
         return f"{name}: {message}"
     if isinstance(error, click.NoSuchOption):
         return f"{error.option_name}: no such option" + (
             f" (did you mean {', '.join(error.possibilities)}?)" if error.possibilities else "")
+    if message.startswith("No such command"):
+        return f"COMMAND: {message[0].lower()}{message[1:]} (see camplan --help)"
     command = error.ctx.command_path if error.ctx is not None else "camplan"
-    return f"{command}: {message}"
+    return f"{command.removeprefix('camplan').strip() or 'camplan'}: {message}"
+
+
+def _usage_name(param: Any) -> str:
+    if param is None:
+        return "camplan"
+    if getattr(param, "param_type_name", "") == "option":
+        return max(param.opts, key=len)
+    return param.metavar or param.name.upper()
+
+
+def _plain_help(command: Any, ctx: Any = None) -> Any:
+    """Help without raw type tags (``<path>``, ``<bool>``, ``[x>=1]``): an option shows its
+    metavar (N, DIR, …) and says its range in its help text."""
+    params = list(getattr(command, "params", ()))
+    if command is not None and ctx is not None:
+        params.append(command.get_help_option(ctx))
+    for param in filter(None, params):
+        metavar = param.metavar if getattr(param, "param_type_name", "") == "option" else None
+        param.display_type_rich = lambda ctx=None, shown=metavar: shown
+        param._get_number_range_help_str = lambda: None
+    return command
 
 
 class CamplanGroup(TyperGroup):
     """The app's command group: every exception leaves as one line and an exit status."""
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        return _plain_help(super().get_command(ctx, cmd_name), ctx)
+
+    def format_help(self, ctx: Any, formatter: Any) -> None:
+        _plain_help(self, ctx)
+        return super().format_help(ctx, formatter)
 
     def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
              complete_var: str | None = None, standalone_mode: bool = True,
@@ -82,12 +113,17 @@ class CamplanGroup(TyperGroup):
         except NoAnswerError as error:
             echo_line(str(error))
             return 3
+        except click.NoArgsIsHelpError as error:
+            typer.echo(error.ctx.get_help() if error.ctx is not None else "camplan --help")
+            return 0
         except click.UsageError as error:
             echo_line(_usage_line(error))
             return 2
-        except click.exceptions.Exit as error:
+        except typer.Exit as error:
             return error.exit_code
-        except click.Abort:
+        except SystemExit as error:  # typer's own exits (a closed pipe)
+            return error.code if isinstance(error.code, int) else 1
+        except typer.Abort:
             echo_line("interrupted (Ctrl-C); nothing written")
             return 130
         except Exception as error:
@@ -101,7 +137,7 @@ class CamplanGroup(TyperGroup):
                       f"for the traceback)")
             return 3
 
-    def invoke(self, ctx: click.Context) -> Any:
+    def invoke(self, ctx: Any) -> Any:
         try:
             return super().invoke(ctx)
         except KeyboardInterrupt:

@@ -8,10 +8,17 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from camplan.atomic import check_output_folder, output_lock, result_folder
 from camplan.commands._common import (
+    CamerasOption,
     JsonOption,
+    KOption,
+    MaxMemoryOption,
+    MaxPairsOption,
+    OutFolderOption,
     SamplesOption,
     StudyArgument,
+    TimeLimitOption,
     build_matrix,
     check_solver,
     console,
@@ -19,41 +26,59 @@ from camplan.commands._common import (
     fail,
     load,
     make_problem,
+    warn_all,
 )
+from camplan.sizing import DEFAULT_MAX_PAIRS
 
 
 def compare(
     study_path: StudyArgument,
-    solvers: Annotated[str, typer.Option(help="comma-separated solver names")]
+    solvers: Annotated[str, typer.Option(metavar="A,B,…", help="comma-separated solver names")]
     = "bip,greedy,annealing",
-    repeats: Annotated[int, typer.Option(help="runs per randomized solver (seeds 0..R-1)")] = 3,
-    time_limit: Annotated[float, typer.Option(help="time limit per run, seconds")] = 30.0,
-    cameras: Annotated[int | None, typer.Option(help="FIX_CAM: at most m cameras")] = None,
-    k: Annotated[int | None, typer.Option(help="coverage multiplicity")] = None,
+    repeats: Annotated[int, typer.Option(metavar="R", min=1,
+                                         help="runs per randomized solver (seeds 0..R-1)")] = 3,
+    time_limit: TimeLimitOption = 30.0,
+    cameras: CamerasOption = None,
+    k: KOption = None,
     samples: SamplesOption = 20_000,
-    out: Annotated[Path, typer.Option(help="output folder")] = Path("results/compare"),
+    out: OutFolderOption = Path("results/compare"),
+    max_pairs: MaxPairsOption = DEFAULT_MAX_PAIRS,
+    max_memory: MaxMemoryOption = None,
     as_json: JsonOption = False,
 ) -> None:
     """Run several solvers on one study: an HTML report (and a Markdown twin) with the table of
     objective / bound / gap / seconds, convergence traces and every placement's map."""
+    from camplan.commands._contract import run_stage
     from camplan.report.compare import run_comparison, write_reports
+    from camplan.sizing import check_monte_carlo
+    from camplan.suspicious import problem_warnings, study_warnings
 
     names = [name.strip() for name in solvers.split(",") if name.strip()]
     if not names:
         fail("--solvers: give at least one solver name")
     for name in names:
-        check_solver(name)
-    if repeats < 1:
-        fail(f"--repeats: must be at least 1, got {repeats}")
-    study = load(study_path)
-    vm = build_matrix(study)
-    problem = make_problem(study, vm, cameras, None, k, False)
-    comparison = run_comparison(study, problem, names, repeats, time_limit, samples,
-                                progress=not as_json)
-    paths = write_reports(comparison, out)
+        check_solver(name, "--solvers")
+    check_output_folder(out)
+    with output_lock(out):
+        study = load(study_path, max_pairs, max_memory)
+        check_monte_carlo(samples * len(names) * repeats,
+                          cameras or study.requirement.cameras or len(study.candidates),
+                          max_pairs)
+        warnings = study_warnings(study)
+        warn_all(warnings)
+        vm = build_matrix(study)
+        problem = make_problem(study, vm, cameras, None, k, False)
+        late = problem_warnings(problem, problem.cameras if problem.sense == "fix" else None)
+        warn_all(late)
+        comparison = run_stage(lambda: run_comparison(study, problem, names, repeats,
+                                                      time_limit, samples, progress=False))
+        with result_folder(out) as staging:
+            write_reports(comparison, staging)
+        paths = [out / "report.html", out / "report.md"]
     if as_json:
         typer.echo(dumps({"study": study.name, "problem": repr(problem),
-                           "rows": comparison.rows, "report": str(paths[0])}))
+                           "rows": comparison.rows, "report": str(paths[0]),
+                          "warnings": warnings + late}))
         return
     table = Table(title=f"{study.name}: {problem!r}")
     for column in ("solver", "objective", "bound", "gap", "seconds", "η", "status"):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Annotated
 
@@ -9,9 +10,12 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from camplan.atomic import write_text
+from camplan.atomic import check_output_folder, output_lock, result_folder, write_text
 from camplan.commands._common import (
     JsonOption,
+    KOption,
+    MaxMemoryOption,
+    MaxPairsOption,
     PlacementArgument,
     SamplesOption,
     SeedOption,
@@ -19,11 +23,11 @@ from camplan.commands._common import (
     console,
     dumps,
     estimate_eta,
-    fail,
     load,
     placement_map,
+    warn_all,
 )
-from camplan.errors import StudyError
+from camplan.sizing import DEFAULT_MAX_PAIRS
 
 
 def evaluate(
@@ -31,36 +35,45 @@ def evaluate(
     placement_path: PlacementArgument,
     samples: SamplesOption = 100_000,
     seed: SeedOption = 0,
-    k: Annotated[int | None, typer.Option(help="coverage multiplicity")] = None,
-    out: Annotated[Path | None, typer.Option(help="folder for map.png and evaluation.json")]
+    k: KOption = None,
+    out: Annotated[Path | None, typer.Option(metavar="DIR",
+                                             help="folder for map.png and evaluation.json")]
     = None,
+    max_pairs: MaxPairsOption = DEFAULT_MAX_PAIRS,
+    max_memory: MaxMemoryOption = None,
     as_json: JsonOption = False,
 ) -> None:
     """Monte-Carlo η of a placement file, each camera's contribution, and a map."""
     from camplan.report.placement import read_placement
+    from camplan.sizing import check_monte_carlo
+    from camplan.suspicious import study_warnings
 
-    study = load(study_path)
-    try:
-        placement = read_placement(placement_path, study)
-    except StudyError as error:
-        fail(str(error))
-    if samples <= 0:
-        fail(f"--samples: must be positive, got {samples}")
-    estimate = estimate_eta(study, placement.cameras, samples, seed, k)
-    cameras = placement.cameras
-    rows = [{"camera": i + 1, "candidate": int(placement.candidate[i]),
-             "type": cameras.camera_types[cameras.type[i]].name,
-             "position": [round(float(v), 3) for v in cameras.position[i]],
-             "yaw_deg": round(float(np.degrees(cameras.yaw[i])), 2),
-             "sees": float(estimate.per_camera[i])} for i in range(len(cameras))]
-    summary = {"study": study.name, "placement": str(placement_path), "eta": estimate.eta,
-               "eta_ci": list(estimate.ci), "k": estimate.k, "samples": samples, "seed": seed,
-               "cameras": rows}
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        placement_map(study, cameras, estimate, out / "map.png",
-                       f"{study.name}: {placement_path.name} — {estimate}")
-        write_text(out / "evaluation.json", dumps(summary) + "\n")
+        check_output_folder(out)
+    with output_lock(out) if out is not None else nullcontext():
+        study = load(study_path, max_pairs, max_memory)
+        placement = read_placement(placement_path, study)
+        check_monte_carlo(samples, len(placement.cameras), max_pairs)
+        warnings = [*study_warnings(study), *placement.warnings]
+        if k is not None and k > len(placement.cameras):
+            warnings.append(f"--k: k = {k} is larger than the {len(placement.cameras)} cameras "
+                            f"of the placement; η is 0")
+        warn_all(warnings)
+        estimate = estimate_eta(study, placement.cameras, samples, seed, k)
+        cameras = placement.cameras
+        rows = [{"camera": i + 1, "candidate": int(placement.candidate[i]),
+                 "type": cameras.camera_types[cameras.type[i]].name,
+                 "position": [round(float(v), 3) for v in cameras.position[i]],
+                 "yaw_deg": round(float(np.degrees(cameras.yaw[i])), 2),
+                 "sees": float(estimate.per_camera[i])} for i in range(len(cameras))]
+        summary = {"study": study.name, "placement": str(placement_path),
+                   "eta": estimate.eta, "eta_ci": list(estimate.ci), "k": estimate.k,
+                   "samples": samples, "seed": seed, "cameras": rows, "warnings": warnings}
+        if out is not None:
+            with result_folder(out) as staging:
+                placement_map(study, cameras, estimate, staging / "map.png",
+                              f"{study.name}: {placement_path.name} — {estimate}")
+                write_text(staging / "evaluation.json", dumps(summary) + "\n")
     if as_json:
         typer.echo(dumps(summary))
         return

@@ -8,34 +8,49 @@ from typing import Annotated
 import typer
 
 from camplan.commands._common import (
+    JsonOption,
+    MaxMemoryOption,
+    MaxPairsOption,
     PlacementArgument,
     StudyArgument,
     check_suffix,
-    console,
-    fail,
+    dumps,
+    finite_option,
     load,
+    say,
+    warn_all,
 )
-from camplan.errors import StudyError
+from camplan.sizing import DEFAULT_MAX_PAIRS
 
 
 def render(
     study_path: StudyArgument,
     placement_path: PlacementArgument,
-    out: Annotated[Path, typer.Option(help="glTF file to write (.glb)")] = Path("scene.glb"),
-    frustum_depth: Annotated[float | None, typer.Option(help="frustum length, metres")] = None,
+    out: Annotated[Path, typer.Option(metavar="FILE.glb", help="glTF file to write (.glb)")]
+    = Path("scene.glb"),
+    frustum_depth: Annotated[float | None, typer.Option(
+        metavar="METRES", callback=finite_option(0, low_open=True),
+        help="frustum length, metres (default: from the depth of field)")] = None,
+    max_pairs: MaxPairsOption = DEFAULT_MAX_PAIRS,
+    max_memory: MaxMemoryOption = None,
+    as_json: JsonOption = False,
 ) -> None:
     """The environment and the placed cameras with their view frusta as a glTF scene."""
     from camplan.report.placement import read_placement
     from camplan.report.render import export_glb
+    from camplan.suspicious import study_warnings
 
     check_suffix(out, ".glb", "--out")
-    study = load(study_path)
-    try:
-        placement = read_placement(placement_path, study)
-    except StudyError as error:
-        fail(str(error))
+    study = load(study_path, max_pairs, max_memory)
+    placement = read_placement(placement_path, study)
+    warnings = [*study_warnings(study), *placement.warnings]
+    warn_all(warnings)
     export_glb(out, study.environment, placement.cameras, frustum_depth)
-    console.print(f"wrote {out} ({len(placement.cameras)} cameras)")
+    if as_json:
+        typer.echo(dumps({"study": study.name, "placement": str(placement_path),
+                          "scene": str(out), "cameras": len(placement.cameras),
+                          "warnings": warnings}))
+    say(as_json, f"wrote {out} ({len(placement.cameras)} cameras)")
 
 
 def register(app: typer.Typer) -> None:

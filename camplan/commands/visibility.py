@@ -11,8 +11,11 @@ from rich.table import Table
 from camplan.commands._common import (
     BackendOption,
     JsonOption,
+    MaxMemoryOption,
+    MaxPairsOption,
     StudyArgument,
     build_matrix,
+    check_backend,
     check_suffix,
     console,
     dumps,
@@ -20,7 +23,9 @@ from camplan.commands._common import (
     load,
     new_figure,
     save_figure,
+    warn_all,
 )
+from camplan.sizing import DEFAULT_MAX_PAIRS
 
 
 def _coverage_plot(vm, study, path: Path) -> None:
@@ -52,21 +57,29 @@ def _visibility_table(summary: dict, title: str) -> Table:
 def visibility(
     study_path: StudyArgument,
     backend: BackendOption = "auto",
-    save: Annotated[Path | None, typer.Option("--save", help="write the matrix (.npz)")] = None,
+    save: Annotated[Path | None, typer.Option("--save", metavar="M.npz",
+                                              help="write the matrix (.npz)")] = None,
     as_json: JsonOption = False,
-    plot: Annotated[Path | None, typer.Option("--plot", help="write a coverage map (.png)")]
-    = None,
+    plot: Annotated[Path | None, typer.Option("--plot", metavar="MAP.png",
+                                              help="write a coverage map (.png)")] = None,
+    max_pairs: MaxPairsOption = DEFAULT_MAX_PAIRS,
+    max_memory: MaxMemoryOption = None,
 ) -> None:
     """Build the visibility matrix of a study and report its size and cost."""
+    from camplan.suspicious import study_warnings
+
     check_suffix(save, ".npz", "--save")
     check_suffix(plot, ".png", "--plot")
-    study = load(study_path)
+    check_backend(backend)
+    study = load(study_path, max_pairs, max_memory)
+    warnings = study_warnings(study)
+    warn_all(warnings)
     vm = build_matrix(study, backend)
-    summary = {"study": study.name, **vm.summary()}
+    summary = {"study": study.name, **vm.summary(), "warnings": warnings}
+    if plot is not None:  # the plot first: it is the part that can still fail
+        _coverage_plot(vm, study, plot)
     if save is not None:
         vm.save(save)
-    if plot is not None:
-        _coverage_plot(vm, study, plot)
     if as_json:
         typer.echo(dumps(summary))
     else:
