@@ -117,6 +117,7 @@ def output_lock(out: str | Path, option: str = "--out") -> Iterator[None]:
     kernel if the process dies); leftovers of killed runs are removed once it is held.
     """
     out = Path(out)
+    created = _missing_folders(out.parent)
     out.parent.mkdir(parents=True, exist_ok=True)
     lock = _lock_path(out)
     while True:
@@ -145,6 +146,19 @@ def output_lock(out: str | Path, option: str = "--out") -> Iterator[None]:
         with contextlib.suppress(OSError):
             os.unlink(lock)
         os.close(handle)
+        for folder in created:  # a failed run leaves no folder behind it either
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+
+
+def _missing_folders(folder: Path) -> list[Path]:
+    """The folders ``mkdir(parents=True)`` would create, deepest first."""
+    missing = []
+    folder = Path(os.path.abspath(folder))
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    return missing
 
 
 @contextmanager

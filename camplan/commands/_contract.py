@@ -114,7 +114,7 @@ class CamplanGroup(TyperGroup):
             echo_line(str(error))
             return 3
         except click.NoArgsIsHelpError as error:
-            typer.echo(error.ctx.get_help() if error.ctx is not None else "camplan --help")
+            typer.echo(error.format_message())  # the message is the help text
             return 0
         except click.UsageError as error:
             echo_line(_usage_line(error))
