@@ -88,11 +88,11 @@ class MountSpec(_Strict):
         if self.kind != "wall" and self.yaw_reference == "inward":
             raise ValueError("yaw_reference 'inward' applies to wall mounts only")
         if isinstance(self.yaw, int) and self.yaw < 1:
-            raise ValueError("yaw count must be at least 1")
+            raise ValueError("yaw: a count must be at least 1")
         if isinstance(self.yaw, list) and not self.yaw:
-            raise ValueError("yaw list is empty")
+            raise ValueError("yaw: the list is empty")
         if not self.pitch_deg or any(abs(p) > 90 for p in self.pitch_deg):
-            raise ValueError("pitch_deg needs one or more angles within [-90, 90]")
+            raise ValueError("pitch_deg: needs one or more angles within [-90, 90]")
         return self
 
     @property

@@ -127,6 +127,23 @@ def build_matrix(study, backend: str = "auto"):
     return run_stage(lambda: study.visibility(backend=backend))
 
 
+def saved_matrix(path: Path, study):
+    """A matrix file, checked on load and against the study's candidates and targets."""
+    import numpy as np
+
+    from camplan.visibility import VisibilityMatrix
+
+    vm = run_stage(lambda: VisibilityMatrix.load(path))
+    expected = (len(study.targets), len(study.candidates))
+    if vm.shape != expected:
+        fail(f"--matrix: {path}: shape: {vm.shape[0]} × {vm.shape[1]}, but the study has "
+             f"{expected[0]} target samples × {expected[1]} candidates")
+    if not np.allclose(vm.candidates.position, study.candidates.position, atol=1e-6):
+        fail(f"--matrix: {path}: candidate_position: the candidates differ from the study's")
+    vm.candidates, vm.targets = study.candidates, study.targets  # the study's own tables
+    return vm
+
+
 def check_backend(name: str) -> None:
     from camplan.visibility.backends import available_backends
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import sys
 import threading
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
@@ -100,7 +101,9 @@ class CamplanGroup(TyperGroup):
         State.debug = False
         interrupt.clear()
         try:
-            with interrupt.stop_on_sigint():
+            with interrupt.stop_on_sigint(), warnings.catch_warnings():
+                if "--debug" not in (args or sys.argv[1:]):  # library noise is not ours
+                    warnings.simplefilter("ignore")
                 code = super().main(args, prog_name or "camplan", complete_var,
                                     standalone_mode=False, **extra)
             return int(code or 0)

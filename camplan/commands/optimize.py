@@ -31,6 +31,7 @@ from camplan.commands._common import (
     make_problem,
     placement_map,
     run_solver,
+    saved_matrix,
     say,
     warn_all,
 )
@@ -104,6 +105,9 @@ def optimize(
     drop_unreachable: Annotated[bool, typer.Option(
         help="MIN_CAM: drop samples no candidate set can see k times")] = False,
     out: OutFolderOption = Path("results/optimize"),
+    matrix: Annotated[Path | None, typer.Option(
+        metavar="M.npz", help="use this saved matrix (camplan visibility --save) instead of "
+                              "building it; it must belong to the study")] = None,
     max_pairs: MaxPairsOption = DEFAULT_MAX_PAIRS,
     max_memory: MaxMemoryOption = None,
     as_json: JsonOption = False,
@@ -126,7 +130,7 @@ def optimize(
         check_monte_carlo(samples, m or len(study.candidates), max_pairs)
         warnings = study_warnings(study)
         warn_all(warnings)
-        vm = build_matrix(study)
+        vm = build_matrix(study) if matrix is None else saved_matrix(matrix, study)
         problem = make_problem(study, vm, cameras, coverage, k, drop_unreachable)
         late = problem_warnings(problem, problem.cameras if problem.sense == "fix" else None)
         warn_all(late)

@@ -61,9 +61,10 @@ def read_matrix_arrays(path: str | Path) -> dict[str, np.ndarray]:
         raise fail("matrix file not found" if not path.exists() else "not a regular file")
     arrays: dict[str, np.ndarray] = {}
     try:
-        with np.load(path, allow_pickle=False) as archive:
-            if not isinstance(archive, np.lib.npyio.NpzFile):
-                raise fail("not an .npz archive (a single .npy array)")
+        archive = np.load(path, allow_pickle=False)
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            raise fail("not an .npz archive (a single .npy array)")
+        with archive:
             for name in _ARRAYS:
                 if name not in archive.files:
                     raise fail("missing from the file", name)

@@ -1,0 +1,3 @@
+environment:
+  boundary: 1
+ wall_height: 3

@@ -1,0 +1,3 @@
+study: tiny
+cameras:
+- 5

@@ -1,0 +1,2 @@
+study: tiny
+cameras: []

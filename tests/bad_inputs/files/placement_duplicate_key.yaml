@@ -1,0 +1,2 @@
+cameras:
+  - {candidate: 0, candidate: 1}

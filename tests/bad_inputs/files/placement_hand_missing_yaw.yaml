@@ -1,0 +1,7 @@
+study: tiny
+cameras:
+- type: standard
+  position:
+  - 1
+  - 1
+  - 2

@@ -1,0 +1,9 @@
+study: tiny
+cameras:
+- type: standard
+  position:
+  - 3.0
+  - 1.0
+  - 2.0
+  yaw_deg: east
+  pitch_deg: 0

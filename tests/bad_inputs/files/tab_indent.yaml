@@ -1,0 +1,2 @@
+environment:
+	boundary: 1

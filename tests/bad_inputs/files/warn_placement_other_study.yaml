@@ -1,0 +1,3 @@
+study: room10
+cameras:
+- candidate: 0

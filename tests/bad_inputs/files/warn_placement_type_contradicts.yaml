@@ -1,0 +1,4 @@
+study: tiny
+cameras:
+- candidate: 0
+  type: tele

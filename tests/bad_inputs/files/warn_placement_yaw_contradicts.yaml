@@ -1,0 +1,4 @@
+study: tiny
+cameras:
+- candidate: 0
+  yaw_deg: 200
