@@ -14,7 +14,7 @@ from rich.console import Console
 from rich.table import Table
 
 from camplan.atomic import atomic_path, check_output_file
-from camplan.commands._contract import echo_line, run_stage
+from camplan.commands._contract import State, echo_line, progress_line, run_stage
 from camplan.errors import InfeasibleError, InputError
 from camplan.sizing import DEFAULT_MAX_MEMORY, DEFAULT_MAX_PAIRS
 
@@ -106,6 +106,11 @@ def warn_all(lines: list[str] | tuple[str, ...]) -> None:
         echo_line(f"warning: {line}")
 
 
+def quiet(as_json: bool) -> None:
+    """Under --json, no progress lines on stderr."""
+    State.quiet = as_json
+
+
 def say(as_json: bool, *renderables: Any) -> None:
     """Human output goes to stdout unless --json owns it (then to stderr)."""
     target = Console(stderr=True) if as_json else console
@@ -124,7 +129,9 @@ def load(study_path: Path, max_pairs: float = DEFAULT_MAX_PAIRS,
 
 def build_matrix(study, backend: str = "auto"):
     """The study's visibility matrix (Ctrl-C stops it within a fraction of a second)."""
-    return run_stage(lambda: study.visibility(backend=backend))
+    if study.size is not None:
+        progress_line(f"building the visibility matrix: {study.size.describe()}")
+    return run_stage(lambda: study.visibility(backend=backend, progress=False))
 
 
 def saved_matrix(path: Path, study):
@@ -245,6 +252,8 @@ def run_solver(problem, solver: str, time_limit: float | None, seed: int, bound:
     options = {}
     if progress is not None and "progress" in inspect.signature(solve).parameters:
         options["progress"] = progress
+    progress_line(f"solving with {solver} (time limit {time_limit:g} s; Ctrl-C keeps the "
+                  f"incumbent)")
     try:
         return run_stage(lambda: solve(problem, solver, time_limit=time_limit, seed=seed,
                                        bound=bound, **options), keeps_result=True)
@@ -262,6 +271,7 @@ def estimate_eta(study, placement, samples: int, seed: int, k: int | None):
     from camplan.evaluation import monte_carlo
 
     map_cell = (study.spec.targets.sampling.spacing or 1.0) / 2
+    progress_line(f"Monte-Carlo η from {samples:,} samples")
     return run_stage(lambda: monte_carlo(study, placement, samples=samples, seed=seed, k=k,
                                          map_cell=map_cell, progress=False))
 

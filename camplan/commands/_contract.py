@@ -31,9 +31,18 @@ POLL = 0.05
 
 
 class State:
-    """Process-wide CLI options: ``--debug``."""
+    """Process-wide CLI options: ``--debug``; ``quiet`` (a command's ``--json``) silences
+    progress lines."""
 
     debug = False
+    quiet = False
+
+
+def progress_line(text: str) -> None:
+    """A progress line on stderr (indented, so it never reads as an error); quiet under
+    --json."""
+    if not State.quiet:
+        typer.echo(f"  {text}", err=True)
 
 
 def echo_line(text: str) -> None:
@@ -98,7 +107,7 @@ class CamplanGroup(TyperGroup):
         return code
 
     def run(self, args, prog_name, complete_var, **extra) -> int:
-        State.debug = False
+        State.debug = State.quiet = False
         interrupt.clear()
         try:
             with interrupt.stop_on_sigint(), warnings.catch_warnings():

@@ -26,6 +26,7 @@ from camplan.commands._common import (
     fail,
     load,
     make_problem,
+    quiet,
     warn_all,
 )
 from camplan.sizing import DEFAULT_MAX_PAIRS
@@ -48,6 +49,7 @@ def compare(
 ) -> None:
     """Run several solvers on one study: an HTML report (and a Markdown twin) with the table of
     objective / bound / gap / seconds, convergence traces and every placement's map."""
+    quiet(as_json)
     from camplan.commands._contract import run_stage
     from camplan.report.compare import run_comparison, write_reports
     from camplan.sizing import check_monte_carlo

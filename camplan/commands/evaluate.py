@@ -25,6 +25,7 @@ from camplan.commands._common import (
     estimate_eta,
     load,
     placement_map,
+    quiet,
     warn_all,
 )
 from camplan.sizing import DEFAULT_MAX_PAIRS
@@ -44,6 +45,7 @@ def evaluate(
     as_json: JsonOption = False,
 ) -> None:
     """Monte-Carlo η of a placement file, each camera's contribution, and a map."""
+    quiet(as_json)
     from camplan.report.placement import read_placement
     from camplan.sizing import check_monte_carlo
     from camplan.suspicious import study_warnings

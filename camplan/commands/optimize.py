@@ -30,13 +30,13 @@ from camplan.commands._common import (
     load,
     make_problem,
     placement_map,
+    quiet,
     run_solver,
     saved_matrix,
     say,
     warn_all,
 )
 from camplan.errors import NoAnswerError
-from camplan.report.summary import add_eta, optimize_summary, summary_markdown
 from camplan.sizing import DEFAULT_MAX_PAIRS
 
 
@@ -113,8 +113,10 @@ def optimize(
     as_json: JsonOption = False,
 ) -> None:
     """Choose cameras for a study; write placement.yaml, map.png, summary.json, summary.md."""
+    quiet(as_json)
     from camplan import interrupt
     from camplan.report.placement import write_placement
+    from camplan.report.summary import add_eta, optimize_summary, summary_markdown
     from camplan.sizing import check_monte_carlo
     from camplan.suspicious import problem_warnings, study_warnings
 

@@ -17,6 +17,7 @@ from camplan.commands._common import (
     dumps,
     finite_option,
     load,
+    quiet,
     say,
     warn_all,
 )
@@ -36,6 +37,7 @@ def render(
     as_json: JsonOption = False,
 ) -> None:
     """The environment and the placed cameras with their view frusta as a glTF scene."""
+    quiet(as_json)
     from camplan.report.placement import read_placement
     from camplan.report.render import export_glb
     from camplan.suspicious import study_warnings

@@ -12,6 +12,7 @@ from camplan.commands._common import (
     StudyArgument,
     dumps,
     key_value_table,
+    quiet,
     say,
     warn_all,
 )
@@ -26,6 +27,7 @@ def validate(
 ) -> None:
     """Check a study: every field, its estimated size (candidates × targets, pairs, matrix
     bytes, seconds) against the limits, and every warning — without building the matrix."""
+    quiet(as_json)
     from camplan.commands._common import _bytes_option
     from camplan.environment import Environment
     from camplan.sizing import check_size, estimate_study

@@ -22,6 +22,7 @@ from camplan.commands._common import (
     key_value_table,
     load,
     new_figure,
+    quiet,
     save_figure,
     warn_all,
 )
@@ -66,6 +67,7 @@ def visibility(
     max_memory: MaxMemoryOption = None,
 ) -> None:
     """Build the visibility matrix of a study and report its size and cost."""
+    quiet(as_json)
     from camplan.suspicious import study_warnings
 
     check_suffix(save, ".npz", "--save")

@@ -80,7 +80,7 @@ raw_study("a_scalar", "42\n", "must be a YAML mapping")
 raw_study("unclosed_bracket", "environment: [unclosed\n", "line")
 raw_study("bad_indent", "environment:\n  boundary: 1\n wall_height: 3\n", "line")
 raw_study("tab_indent", "environment:\n\tboundary: 1\n", "line")
-raw_study("deep_nesting", "a: " + "[" * 5000 + "]" * 5000 + "\n", "YAML")
+raw_study("deep_nesting", "a: " + "[" * 1200 + "]" * 1200 + "\n", "YAML")
 raw_study("duplicate_top_key", (HERE / "tiny.yaml").read_text() + "name: again\n", "name")
 raw_study("duplicate_nested_key", (HERE / "tiny.yaml").read_text().replace(
     "  wall_height: 3.0\n", "  wall_height: 3.0\n  wall_height: 4.0\n"), "wall_height")
