@@ -124,14 +124,16 @@ def load(study_path: Path, max_pairs: float = DEFAULT_MAX_PAIRS,
     from camplan.study import load_study
 
     memory = _bytes_option(max_memory) if max_memory is not None else DEFAULT_MAX_MEMORY
-    return run_stage(lambda: load_study(study_path, max_pairs=max_pairs, max_memory=memory))
+    return run_stage(lambda: load_study(study_path, max_pairs=max_pairs, max_memory=memory),
+                     stage="the loading of the study")
 
 
 def build_matrix(study, backend: str = "auto"):
     """The study's visibility matrix (Ctrl-C stops it within a fraction of a second)."""
     if study.size is not None:
         progress_line(f"building the visibility matrix: {study.size.describe()}")
-    return run_stage(lambda: study.visibility(backend=backend, progress=False))
+    return run_stage(lambda: study.visibility(backend=backend, progress=False),
+                     stage="the matrix build")
 
 
 def saved_matrix(path: Path, study):
@@ -256,7 +258,8 @@ def run_solver(problem, solver: str, time_limit: float | None, seed: int, bound:
                   f"incumbent)")
     try:
         return run_stage(lambda: solve(problem, solver, time_limit=time_limit, seed=seed,
-                                       bound=bound, **options), keeps_result=True)
+                                       bound=bound, **options), keeps_result=True,
+                         stage="the solve")
     except UnreachableSamplesError as error:
         fail(f"{study_path or 'problem'}: targets: {len(error.indices)} of "
              f"{problem.n_targets} target samples cannot be seen by k = {problem.k} "
@@ -273,7 +276,8 @@ def estimate_eta(study, placement, samples: int, seed: int, k: int | None):
     map_cell = (study.spec.targets.sampling.spacing or 1.0) / 2
     progress_line(f"Monte-Carlo η from {samples:,} samples")
     return run_stage(lambda: monte_carlo(study, placement, samples=samples, seed=seed, k=k,
-                                         map_cell=map_cell, progress=False))
+                                         map_cell=map_cell, progress=False),
+                     stage="the Monte-Carlo estimate")
 
 
 def placement_map(study, cameras, estimate, path: Path, title: str) -> None:

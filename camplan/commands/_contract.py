@@ -152,12 +152,15 @@ class CamplanGroup(TyperGroup):
     def invoke(self, ctx: Any) -> Any:
         try:
             return super().invoke(ctx)
+        except interrupt.Interrupted as error:
+            echo_line(str(error))
+            raise typer.Exit(130) from None
         except KeyboardInterrupt:
             echo_line("interrupted (Ctrl-C); nothing written")
             raise typer.Exit(130) from None
 
 
-def run_stage(work: Callable[[], T], keeps_result: bool = False) -> T:
+def run_stage(work: Callable[[], T], keeps_result: bool = False, stage: str = "") -> T:
     """Run ``work`` in a worker thread so that Ctrl-C is seen within `POLL` seconds.
 
     On Ctrl-C a stage with nothing to keep is abandoned at once (`interrupt.Interrupted`); a
@@ -180,7 +183,10 @@ def run_stage(work: Callable[[], T], keeps_result: bool = False) -> T:
             if keeps_result:
                 worker.join(SOLVER_GRACE)
             if not keeps_result or worker.is_alive():
-                raise interrupt.Interrupted("stopped on request (Ctrl-C)")
+                raise interrupt.Interrupted(
+                    f"interrupted (Ctrl-C){' during ' + stage if stage else ''}"
+                    f"{'; the solver kept no incumbent' if keeps_result else ''}; "
+                    f"nothing written")
     if "error" in box:
         raise box["error"]
     return box["value"]

@@ -1,0 +1,66 @@
+"""Ctrl-C: a real `camplan optimize` process gets SIGINT during the matrix build and during
+the solve; it exits with status 130 soon after (the promise is within a second; the
+assertion allows 5 s of wall time for a loaded machine, and prints what it measured), says so
+on stderr and writes nothing."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "tests" / "bad_inputs" / "tiny.yaml"
+LAB = ROOT / "environments" / "lab.yaml"
+
+
+def _interrupt(args: list[str], marker: str, tmp_path: Path) -> tuple[int, float, str]:
+    """Start the CLI, wait for the stderr line containing ``marker`` and one more second,
+    send SIGINT; the exit status, the seconds from signal to exit, and stderr after it."""
+    process = subprocess.Popen([sys.executable, "-m", "camplan.cli", *args], cwd=tmp_path,
+                               env={**os.environ, "PYTHONPATH": str(ROOT)},
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    for line in process.stderr:
+        if marker in line:
+            break
+    else:
+        pytest.fail(f"the run ended before {marker!r}")
+    time.sleep(1.0)
+    assert process.poll() is None, "the stage ended before the signal"
+    sent = time.perf_counter()
+    process.send_signal(signal.SIGINT)
+    status = process.wait(timeout=60)
+    seconds = time.perf_counter() - sent
+    return status, seconds, process.stderr.read()
+
+
+@pytest.mark.slow
+def test_sigint_during_the_build(tmp_path: Path) -> None:
+    slow = tmp_path / "slow.yaml"  # tiny with a fine target grid: a build of many seconds
+    slow.write_text(TINY.read_text().replace("spacing: 2.0}", "spacing: 0.01}"))
+    status, seconds, stderr = _interrupt(["optimize", str(slow), "--out", "out"],
+                                         "building the visibility matrix", tmp_path)
+    print(f"SIGINT in the build: exit after {seconds:.3f} s (load {os.getloadavg()[0]:.1f})")
+    assert status == 130
+    assert seconds < 5
+    assert stderr.strip().splitlines()[-1] == ("camplan: interrupted (Ctrl-C) during the "
+                                               "matrix build; nothing written")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["slow.yaml"]
+
+
+@pytest.mark.slow
+def test_sigint_during_the_solve(tmp_path: Path) -> None:
+    status, seconds, stderr = _interrupt(["optimize", str(LAB), "--time-limit", "120",
+                                          "--out", "out"], "solving with bip", tmp_path)
+    print(f"SIGINT in the solve: exit after {seconds:.3f} s (load {os.getloadavg()[0]:.1f})")
+    assert status == 130
+    assert seconds < 5
+    last = stderr.strip().splitlines()[-1]
+    assert last.startswith("camplan: interrupted (Ctrl-C) during the solve")
+    assert last.endswith("nothing written")
+    assert list(tmp_path.iterdir()) == []
