@@ -134,7 +134,10 @@ def test_optimize_infeasible_min_exits_1(tmp_path: Path) -> None:
     result = runner.invoke(app, ["optimize", str(ROOT / "environments" / "lab.yaml"),
                                  "--coverage", "1.0", "--out", str(tmp_path / "out")])
     assert result.exit_code == 1
-    assert "drop-unreachable" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    errors = [line for line in result.stderr.splitlines()
+              if line.startswith("camplan: ") and not line.startswith("camplan: warning: ")]
+    assert len(errors) == 1 and "--drop-unreachable" in errors[0]
+    assert "()" not in errors[0]  # no Python method named to a CLI user
     assert not (tmp_path / "out").exists()
 
 

@@ -197,7 +197,7 @@ BAD = [
      "camera_types", "unique"),
     ("no-camera-types", _set("camera_types", []), "camera_types", "at least one camera type"),
     ("bad-yaw", _set("mounts", 0, "yaw", "many"), "mounts[0].yaw", "integer"),
-    ("bad-pitch", _set("mounts", 0, "pitch_deg", [-120]), "mounts[0]", "pitch_deg"),
+    ("bad-pitch", _set("mounts", 0, "pitch_deg", [-120]), "mounts[0].pitch_deg", "within"),
     ("cameras-and-coverage", _set("requirement", {"k": 1, "cameras": 3, "coverage": 0.9}),
      "requirement", "either cameras"),
     ("coverage-above-one", _set("requirement", {"coverage": 1.5}), "requirement.coverage",
@@ -537,3 +537,21 @@ def test_no_wall_mount_in_a_doorway():
     # the 3 m end walls are mostly doorway: their three mount points all fall in the doors
     assert not (np.abs(xy[:, 0]) < 0.1).any() and not (np.abs(xy[:, 0] - 14) < 0.1).any()
     assert len(hallway.candidates) == 200  # 230 before doorways were left out
+
+
+def test_the_readme_example_loads_and_names_only_shipped_files() -> None:
+    """The complete example of README "Study files" is valid, keeps `on:` as a key and names
+    only files that `environments/` ships."""
+    from camplan.study import Study, parse_study
+    from camplan.suspicious import study_warnings
+
+    readme = (ROOT / "README.md").read_text()
+    section = readme[readme.index("## Study files"):]
+    text = section[section.index("```yaml") + len("```yaml"):section.index("```\n", 8)]
+    spec = parse_study(text, "README.md")
+    assert spec.mounts[0].on == "boundary"
+    for mesh in spec.environment.meshes:
+        assert (ROOT / "environments" / mesh.file).is_file(), mesh.file
+    study = Study.from_spec(spec, ROOT / "environments", name="example")
+    assert len(study.candidates) > 0 and len(study.targets) > 0
+    assert study_warnings(study) == []
