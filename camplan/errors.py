@@ -12,8 +12,8 @@ class InputError(ValueError):
 
     def __init__(self, problem: str, *, field: str = "", path: str | None = None) -> None:
         self.problem = " ".join(str(problem).split())
-        self.field = field
-        self.path = path
+        self.field = _printable(field)
+        self.path = None if path is None else _printable(path)
         super().__init__(self._format())
 
     def _format(self) -> str:
@@ -37,6 +37,11 @@ class SizeError(InputError):
     """The work a study asks for is over a documented size limit (see `camplan.sizing`)."""
 
 
+def _printable(text: str) -> str:
+    """``text`` with control characters escaped, so a message stays on one line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+
+
 def field_path(location: tuple) -> str:
     """Dotted field path of a pydantic error location: ``('mounts', 0, 'yaw')`` → ``mounts[0].yaw``.
     """
@@ -44,6 +49,8 @@ def field_path(location: tuple) -> str:
     for part in location:
         if isinstance(part, int):
             text += f"[{part}]"
+        elif isinstance(part, str) and not part.isidentifier():  # "a b", "\n": quoted
+            text += f"[{part!r}]"
         else:
             text += f".{part}" if text else str(part)
     return text

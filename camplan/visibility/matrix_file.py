@@ -123,6 +123,18 @@ def _check_arrays(arrays: dict[str, np.ndarray], fail) -> None:
         raise fail("must be non-negative and sorted", "target_position_index")
     if arrays["target_model"].size != 5:
         raise fail(f"{arrays['target_model'].size} numbers, expected 5", "target_model")
+    half_width, angle_of_view, min_pixels, occluder, guaranteed = arrays["target_model"]
+    if not (half_width > 0 and 0 < angle_of_view <= 2 * np.pi + 1e-9 and min_pixels >= 0
+            and occluder >= 0 and guaranteed >= 0):
+        raise fail("expected w > 0, 0 < Θ <= 2π, T >= 0, β_m >= 0, β >= 0", "target_model")
+    if arrays["target_weight"].size and arrays["target_weight"].min() < 0:
+        raise fail("negative weights", "target_weight")
+    intrinsics = arrays["camera_type_intrinsics"]
+    if intrinsics.size and not (np.all(intrinsics[:, :4] > 0) and np.all(intrinsics[:, 4] >= 0)
+                                and np.all(intrinsics[:, 4] < intrinsics[:, 5])
+                                and np.all(intrinsics[:, 6] >= 0)):
+        raise fail("expected width, height, fx, fy > 0, 0 <= d_min < d_max, cost >= 0",
+                   "camera_type_intrinsics")
     try:
         matrix = sp.csr_matrix((arrays["data"], arrays["indices"], arrays["indptr"]),
                                shape=(m, n), copy=False)
