@@ -55,6 +55,13 @@ class SizeEstimate:
         return {key: (int(value) if value < 2**62 else float(value))
                 for key, value in asdict(self).items()}
 
+    def rows(self) -> list[tuple[str, str]]:
+        """(quantity, value) rows for a table."""
+        return [("candidates × target samples",
+                 f"{_count(self.candidates)} × {_count(self.targets)}"),
+                ("pairs", _count(self.pairs)), ("matrix memory", _bytes(self.matrix_bytes)),
+                ("build time", _seconds(self.seconds))]
+
     def describe(self) -> str:
         """One line: candidates × targets, pairs, bytes and seconds."""
         return (f"{_count(self.candidates)} candidates × {_count(self.targets)} target samples"

@@ -26,7 +26,7 @@ from camplan.cameras import (
     generate_candidates,
 )
 from camplan.environment import Environment, EnvironmentSpec
-from camplan.errors import StudyError, field_path
+from camplan.errors import InputError, StudyError, field_path
 from camplan.schema import StrictSpec
 from camplan.sizing import SizeEstimate, check_size, estimate_study
 from camplan.targets import (
@@ -191,5 +191,5 @@ def load_study(path: str | Path, *, max_pairs: float | None = None,
     try:
         return Study.from_spec(spec, path.parent, name=path.stem, path=path,
                                max_pairs=max_pairs, max_memory=max_memory)
-    except StudyError as error:
+    except InputError as error:
         raise error.with_path(str(path)) from None

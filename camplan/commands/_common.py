@@ -21,7 +21,8 @@ from camplan.sizing import DEFAULT_MAX_MEMORY, DEFAULT_MAX_PAIRS
 console = Console()
 
 
-def _finite(low: float | None = None, high: float | None = None, low_open: bool = False):
+def finite_option(low: float | None = None, high: float | None = None,
+                  low_open: bool = False):
     """A click callback refusing NaN, infinity and values outside [low, high]."""
 
     def check(value: float | None) -> float | None:
@@ -39,7 +40,8 @@ def _finite(low: float | None = None, high: float | None = None, low_open: bool 
     return check
 
 
-def _bytes_option(text: str | None) -> float | None:
+def parse_bytes(text: str | None) -> float | None:
+    """Bytes from "4G", "500M", "1e9" (None stays None); BadParameter otherwise."""
     if text is None:
         return None
     units = {"": 1, "K": 1e3, "M": 1e6, "G": 1e9, "T": 1e12}
@@ -71,13 +73,16 @@ CamerasOption = Annotated[int | None, typer.Option(metavar="M", min=1,
                                                    help="FIX_CAM: at most m cameras")]
 KOption = Annotated[int | None, typer.Option(metavar="K", min=1,
                                              help="coverage multiplicity")]
-TimeLimitOption = Annotated[float, typer.Option(metavar="S", callback=_finite(0, low_open=True),
-                                                help="solver time limit, seconds")]
+TimeLimitOption = Annotated[float, typer.Option(
+    metavar="S", callback=finite_option(0, low_open=True), help="solver time limit, seconds")]
 MaxPairsOption = Annotated[float, typer.Option(
-    metavar="N", callback=_finite(1), help="refuse studies with more candidate × target pairs "
-                                           "(also Monte-Carlo samples × cameras)")]
+    metavar="N", callback=finite_option(1),
+    help="refuse studies with more candidate × target pairs (also Monte-Carlo samples × "
+         "cameras)")]
+
+
 def _check_bytes(text: str | None) -> str | None:
-    _bytes_option(text)
+    parse_bytes(text)
     return text
 
 
@@ -86,11 +91,6 @@ MaxMemoryOption = Annotated[str | None, typer.Option(
     help=f"refuse studies whose matrix needs more memory, e.g. 8G "
          f"[default: {DEFAULT_MAX_MEMORY / 2**30:g} GiB]")]
 OutFolderOption = Annotated[Path, typer.Option(metavar="DIR", help="output folder")]
-
-
-def finite_option(low: float | None = None, high: float | None = None, low_open: bool = False):
-    """Callback for a float option: finite and within the bounds (see `_finite`)."""
-    return _finite(low, high, low_open)
 
 
 def fail(message: str, code: int = 2) -> None:
@@ -123,7 +123,7 @@ def load(study_path: Path, max_pairs: float = DEFAULT_MAX_PAIRS,
     """Load a study, refusing it (exit 2) when its estimated size is over the limits."""
     from camplan.study import load_study
 
-    memory = _bytes_option(max_memory) if max_memory is not None else DEFAULT_MAX_MEMORY
+    memory = parse_bytes(max_memory) if max_memory is not None else DEFAULT_MAX_MEMORY
     return run_stage(lambda: load_study(study_path, max_pairs=max_pairs, max_memory=memory),
                      stage="the loading of the study")
 

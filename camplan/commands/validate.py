@@ -12,6 +12,7 @@ from camplan.commands._common import (
     StudyArgument,
     dumps,
     key_value_table,
+    parse_bytes,
     quiet,
     say,
     warn_all,
@@ -28,7 +29,6 @@ def validate(
     """Check a study: every field, its estimated size (candidates × targets, pairs, matrix
     bytes, seconds) against the limits, and every warning — without building the matrix."""
     quiet(as_json)
-    from camplan.commands._common import _bytes_option
     from camplan.environment import Environment
     from camplan.sizing import check_size, estimate_study
     from camplan.study import Study, validate_study
@@ -43,12 +43,11 @@ def validate(
             raise error.with_path(str(study_path)) from None
         raise
     size = estimate_study(spec, environment)
-    memory = _bytes_option(max_memory) if max_memory is not None else DEFAULT_MAX_MEMORY
+    memory = parse_bytes(max_memory) if max_memory is not None else DEFAULT_MAX_MEMORY
     report = {"study": spec.name or study_path.stem, "estimate": size.as_dict(),
               "limits": {"max_pairs": max_pairs, "max_memory": memory}}
-    say(as_json, key_value_table(f"{report['study']}: size estimate (upper bounds)", [
-        ("candidates × target samples", f"{size.describe().split(' = ')[0]}"),
-        ("estimate", size.describe())]))
+    say(as_json, key_value_table(f"{report['study']}: size estimate (upper bounds)",
+                                 size.rows()))
     check_size(size, max_pairs, memory, path=str(study_path))
     study = Study.from_spec(spec, study_path.parent, name=study_path.stem, path=study_path)
     warnings = study_warnings(study)

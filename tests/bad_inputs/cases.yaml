@@ -804,11 +804,18 @@
   - '{here}/files/size_spacing_1e-4.yaml'
   exit: 2
   field: size
-- id: size_spacing_0_01
+- id: size_spacing_0_001
   kind: study
   args:
   - validate
-  - '{here}/files/size_spacing_0_01.yaml'
+  - '{here}/files/size_spacing_0_001.yaml'
+  exit: 2
+  field: size
+- id: size_room10_spacing_0_01
+  kind: study
+  args:
+  - validate
+  - '{here}/files/size_room10_spacing_0_01.yaml'
   exit: 2
   field: size
 - id: size_orientations_1e8

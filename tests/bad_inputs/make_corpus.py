@@ -186,8 +186,11 @@ bad_study("traffic_without_grid", {"targets.sampling": {"method": "random", "cou
                                    "targets.traffic": {"move": 0.5}}, "targets")
 # sizes: refused before anything is generated, naming what helps
 bad_study("size_spacing_1e-4", {"targets.sampling.spacing": 1e-4}, "size")
-bad_study("size_spacing_0_01", {"targets.sampling.spacing": 0.001,
-                                 "mounts.0.spacing": 0.01}, "size")
+bad_study("size_spacing_0_001", {"targets.sampling.spacing": 0.001,
+                                  "mounts.0.spacing": 0.01}, "size")
+ROOM10 = (HERE.parents[1] / "environments" / "room10.yaml").read_text()
+assert "spacing: 1.0}" in ROOM10
+raw_study("size_room10_spacing_0_01", ROOM10.replace("spacing: 1.0}", "spacing: 0.01}"), "size")
 bad_study("size_orientations_1e8", {"targets.orientations": 100_000_000}, "size")
 bad_study("size_yaws_1e7", {"mounts.0.yaw": 10_000_000, "targets.sampling.spacing": 0.05},
           "size")
