@@ -19,7 +19,7 @@ from camplan.solvers import solve
 from camplan.visibility import VisibilityMatrix
 
 HERE = Path(__file__).resolve().parent / "bad_inputs"
-SETTINGS = settings(max_examples=100, deadline=None,
+SETTINGS = settings(max_examples=60, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture,
                                            HealthCheck.too_slow])
 

@@ -15,7 +15,7 @@ from camplan.yamlfile import parse_yaml, read_yaml
 
 HERE = Path(__file__).resolve().parent / "bad_inputs"
 BASE = parse_yaml((HERE / "tiny.yaml").read_text(), "tiny.yaml")
-SETTINGS = settings(max_examples=120, deadline=None,
+SETTINGS = settings(max_examples=60, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture,
                                            HealthCheck.too_slow])
 

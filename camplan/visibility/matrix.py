@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from camplan import interrupt
 from camplan.atomic import atomic_path
 from camplan.cameras import CameraType, CandidateTable
 from camplan.cameras.model import pixel_density
@@ -199,6 +200,7 @@ def visibility_matrix(
     rows, cols, data = [], [], []
     with progress_bar(n, "visibility", progress) as advance:
         for first in range(0, n, chunk_size):
+            interrupt.check()  # Ctrl-C under stop_on_sigint: stop between chunks
             chunk = np.arange(first, min(first + chunk_size, n))
             in_view = position_stage_block(cameras, chunk, centres)
             cam, pos = np.nonzero(in_view)
