@@ -110,6 +110,12 @@ class CamplanGroup(TyperGroup):
         State.debug = State.quiet = False
         interrupt.clear()
         try:
+            return self._run(args, prog_name, complete_var, **extra)
+        finally:
+            interrupt.clear()  # a later run in this process starts afresh
+
+    def _run(self, args, prog_name, complete_var, **extra) -> int:
+        try:
             with interrupt.stop_on_sigint(), warnings.catch_warnings():
                 if "--debug" not in (args or sys.argv[1:]):  # library noise is not ours
                     warnings.simplefilter("ignore")
