@@ -68,34 +68,23 @@ def test_bad_input_in_a_real_process(name: str, tmp_path: Path) -> None:
     _check(case, process.returncode, process.stdout, process.stderr, tmp_path)
 
 
-def test_debug_shows_the_traceback_of_an_internal_error(tmp_path: Path) -> None:
-    # a solver option the solver does not take is an internal error: one line, exit 3 ...
-    from camplan.commands import _contract
+def test_debug_shows_the_traceback_of_an_internal_error(tmp_path: Path, monkeypatch) -> None:
+    """An error that is not bad input (here: a stage that breaks) is one line with exit 3;
+    with --debug the exception itself comes through."""
+    import camplan.commands._common as common
 
-    def boom() -> None:
+    def broken_stage(*args, **kwargs) -> None:
         raise RuntimeError("boom\nsecond line")
 
-    quiet = runner.invoke(app, ["solvers"], catch_exceptions=False)
-    assert quiet.exit_code == 0
-    original = _contract.run_stage
-    try:
-        _contract.run_stage = lambda work, keeps_result=False: boom()
-        import camplan.commands._common as common
-
-        common.run_stage = _contract.run_stage
-        plain = runner.invoke(app, ["validate", str(HERE / "tiny.yaml")])
-        plain_optimize = runner.invoke(app, ["optimize", str(HERE / "tiny.yaml"), "--out",
-                                             str(tmp_path / "o")])
-        debug = runner.invoke(app, ["--debug", "optimize", str(HERE / "tiny.yaml"), "--out",
-                                    str(tmp_path / "o")])
-    finally:
-        _contract.run_stage = original
-        common.run_stage = original
-    assert plain.exit_code == 0  # validate builds nothing, so it never reaches a stage
-    assert plain_optimize.exit_code == 3
-    assert plain_optimize.stderr.strip() == ("camplan: internal error: RuntimeError: boom "
-                                             "(rerun with --debug for the traceback)")
-    assert isinstance(debug.exception, RuntimeError)  # --debug lets it through
+    monkeypatch.setattr(common, "run_stage", broken_stage)
+    args = ["optimize", str(HERE / "tiny.yaml"), "--out", str(tmp_path / "o")]
+    plain = runner.invoke(app, args)
+    assert plain.exit_code == 3
+    assert plain.stderr.strip() == ("camplan: internal error: RuntimeError: boom (rerun with "
+                                    "--debug for the traceback)")
+    debug = runner.invoke(app, ["--debug", *args])
+    assert isinstance(debug.exception, RuntimeError)
+    assert not (tmp_path / "o").exists()
 
 
 def test_version_and_help_without_type_tags() -> None:
