@@ -33,7 +33,9 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    _remove_orphans(path)
+    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f"{_temporary_prefix(path)}"
+                                    f"{os.getpid()}-", suffix=path.suffix)
     os.close(handle)
     temporary = Path(name)
     try:
@@ -42,6 +44,30 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def _temporary_prefix(path: Path) -> str:
+    return f".{path.stem}.camplan-"
+
+
+def _remove_orphans(path: Path) -> None:
+    """Remove temporary files of ``path`` left by processes that died (SIGKILL) mid-write."""
+    prefix = _temporary_prefix(path)
+    for orphan in path.parent.glob(f"{prefix}*{path.suffix}"):
+        pid = orphan.name[len(prefix):].split("-", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            with contextlib.suppress(OSError):
+                orphan.unlink()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
 
 
 def _umask() -> int:

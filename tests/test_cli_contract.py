@@ -103,3 +103,19 @@ def test_option_errors_are_one_line_naming_the_option() -> None:
     result = runner.invoke(app, ["optimize", "x.yaml", "--cameras", "0"])
     assert result.exit_code == 2
     assert result.stderr.startswith("camplan: --cameras: ")
+
+
+def test_a_temporary_file_of_a_killed_writer_is_removed_by_the_next_write(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    from camplan.atomic import write_text
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    orphan = tmp_path / f".m.camplan-{dead}-abc.txt"
+    orphan.write_bytes(b"")  # what SIGKILL between create and rename leaves
+    mine = tmp_path / f".m.camplan-{__import__('os').getpid()}-xyz.txt"  # a live writer's
+    mine.write_bytes(b"")
+    write_text(tmp_path / "m.txt", "done")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["m.txt", mine.name])
