@@ -119,3 +119,22 @@ def test_a_temporary_file_of_a_killed_writer_is_removed_by_the_next_write(tmp_pa
     mine.write_bytes(b"")
     write_text(tmp_path / "m.txt", "done")
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["m.txt", mine.name])
+
+
+def test_render_and_validate_take_json(tmp_path: Path) -> None:
+    import json
+
+    here = Path(__file__).resolve().parent / "bad_inputs"
+    placement = here / "files" / "warn_placement_yaw_contradicts.yaml"
+    result = runner.invoke(app, ["render", str(here / "tiny.yaml"), str(placement), "--out",
+                                 str(tmp_path / "scene.glb"), "--json"])
+    assert result.exit_code == 0, result.output
+    shown = json.loads(result.stdout)
+    assert shown["cameras"] == 1 and shown["scene"] == str(tmp_path / "scene.glb")
+    assert any("cameras[0].yaw_deg" in line for line in shown["warnings"])
+    assert (tmp_path / "scene.glb").read_bytes()[:4] == b"glTF"
+    result = runner.invoke(app, ["validate", str(here / "tiny.yaml"), "--json"])
+    assert result.exit_code == 0, result.output
+    shown = json.loads(result.stdout)
+    assert shown["candidates"] == 40 and shown["targets"] == 24 and shown["warnings"] == []
+    assert shown["estimate"]["pairs"] == 40 * 24

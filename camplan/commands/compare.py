@@ -73,7 +73,8 @@ def compare(
         late = problem_warnings(problem, problem.cameras if problem.sense == "fix" else None)
         warn_all(late)
         comparison = run_stage(lambda: run_comparison(study, problem, names, repeats,
-                                                      time_limit, samples, progress=False))
+                                                      time_limit, samples,
+                                                      progress=not as_json))
         with result_folder(out) as staging:
             write_reports(comparison, staging)
         paths = [out / "report.html", out / "report.md"]
