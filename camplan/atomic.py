@@ -106,11 +106,28 @@ def _writable_folder(folder: Path, option: str, target: Path) -> None:
                          field=str(target), path=option) from None
 
 
-def check_output_folder(out: str | Path, option: str = "--out") -> Path:
-    """Prove ``out`` can receive a result folder: not a file, not under a file, writable."""
+def check_output_folder(out: str | Path, option: str = "--out",
+                        replaceable: frozenset[str] = frozenset()) -> Path:
+    """Prove ``out`` can receive a result folder: not a file, not under a file, writable, and
+    — since a run replaces the whole folder — new, empty or holding only ``replaceable``
+    files (a previous run's results), and not the current folder or one above it."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError("is a file, not a folder", field=str(out), path=option)
+    if out.exists():
+        resolved, here = out.resolve(), Path.cwd().resolve()
+        if resolved == here or resolved in here.parents:
+            raise InputError("is the current folder or one above it; a run replaces its "
+                             "--out folder as a whole, so name a new folder", field=str(out),
+                             path=option)
+        foreign = sorted(p.name for p in out.iterdir()
+                         if p.name not in replaceable or not p.is_file())
+        if foreign:
+            raise InputError(f"holds {foreign[0]!r}"
+                             f"{f' and {len(foreign) - 1} more' if len(foreign) > 1 else ''}"
+                             f", which is not a result of this command; a run replaces its "
+                             f"--out folder as a whole, so name a new or empty folder",
+                             field=str(out), path=option)
     _writable_folder(out.parent, option, out)
     return out
 

@@ -31,6 +31,10 @@ from camplan.commands._common import (
 )
 from camplan.sizing import DEFAULT_MAX_PAIRS
 
+#: The files of a result folder (what a later run may replace).
+RESULT_FILES = frozenset({"report.html", "report.md", "convergence.png", "bars.png",
+                                "placements.png"})
+
 
 def compare(
     study_path: StudyArgument,
@@ -60,7 +64,7 @@ def compare(
         fail("--solvers: give at least one solver name")
     for name in names:
         check_solver(name, "--solvers")
-    check_output_folder(out)
+    check_output_folder(out, replaceable=RESULT_FILES)
     with output_lock(out):
         study = load(study_path, max_pairs, max_memory)
         check_monte_carlo(samples * len(names) * repeats,

@@ -30,6 +30,9 @@ from camplan.commands._common import (
 )
 from camplan.sizing import DEFAULT_MAX_PAIRS
 
+#: The files of a result folder (what a later run may replace).
+RESULT_FILES = frozenset({"map.png", "evaluation.json"})
+
 
 def evaluate(
     study_path: StudyArgument,
@@ -51,7 +54,7 @@ def evaluate(
     from camplan.suspicious import study_warnings
 
     if out is not None:
-        check_output_folder(out)
+        check_output_folder(out, replaceable=RESULT_FILES)
     with output_lock(out) if out is not None else nullcontext():
         study = load(study_path, max_pairs, max_memory)
         placement = read_placement(placement_path, study)

@@ -39,6 +39,9 @@ from camplan.commands._common import (
 from camplan.errors import NoAnswerError
 from camplan.sizing import DEFAULT_MAX_PAIRS
 
+#: The files of a result folder (what a later run may replace).
+RESULT_FILES = frozenset({"placement.yaml", "map.png", "summary.json", "summary.md"})
+
 
 def _result_table(summary: dict) -> Table:
     bound = summary["bound"]
@@ -125,7 +128,7 @@ def optimize(
         fail(f"--bound: expected lp or sdp, got {bound!r}")
     if cameras is not None and coverage is not None:
         fail("--cameras: --cameras and --coverage exclude each other")
-    check_output_folder(out)
+    check_output_folder(out, replaceable=RESULT_FILES)
     with output_lock(out):
         study = load(study_path, max_pairs, max_memory)
         m = cameras or (None if coverage is not None else study.requirement.cameras)

@@ -1924,6 +1924,69 @@
   - /dev/null/results
   exit: 2
   field: --out
+- id: path_out_holds_other_files
+  kind: path
+  args:
+  - optimize
+  - '{here}/tiny.yaml'
+  - --samples
+  - '200'
+  - --out
+  - '{here}'
+  exit: 2
+  field: not a result of this command
+- id: path_evaluate_out_holds_other_files
+  kind: path
+  args:
+  - evaluate
+  - '{here}/tiny.yaml'
+  - '{here}/files/warn_placement_yaw_contradicts.yaml'
+  - --out
+  - '{here}'
+  exit: 2
+  field: not a result of this command
+- id: path_out_is_the_current_folder
+  kind: path
+  args:
+  - optimize
+  - '{here}/tiny.yaml'
+  - --samples
+  - '200'
+  - --out
+  - .
+  exit: 2
+  field: current folder
+- id: path_evaluate_out_is_the_current_folder
+  kind: path
+  args:
+  - evaluate
+  - '{here}/tiny.yaml'
+  - '{here}/files/warn_placement_yaw_contradicts.yaml'
+  - --out
+  - .
+  exit: 2
+  field: current folder
+- id: path_out_is_the_root
+  kind: path
+  args:
+  - optimize
+  - '{here}/tiny.yaml'
+  - --samples
+  - '200'
+  - --out
+  - /
+  exit: 2
+  field: current folder or one above
+- id: path_evaluate_out_is_the_root
+  kind: path
+  args:
+  - evaluate
+  - '{here}/tiny.yaml'
+  - '{here}/files/warn_placement_yaw_contradicts.yaml'
+  - --out
+  - /
+  exit: 2
+  field: current folder or one above
 - id: path_compare_out_is_a_file
   kind: path
   args:

@@ -375,6 +375,9 @@ for name, out, field in [
     ("out_under_a_file", "{here}/files/a_file.txt/sub", "is a file"),
     ("out_in_proc", "/proc/camplan-results", "--out"),
     ("out_under_dev_null", "/dev/null/results", "--out"),
+    ("out_holds_other_files", "{here}", "not a result of this command"),
+    ("out_is_the_current_folder", ".", "current folder"),
+    ("out_is_the_root", "/", "current folder or one above"),
 ]:
     case(f"path_{name}", "path", ["optimize", STUDY, "--samples", "200", "--out", out],
          field)
