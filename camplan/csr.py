@@ -38,3 +38,32 @@ def check_csr_structure(matrix: sp.csr_matrix | sp.csr_array) -> None:
         raise ValueError(f"column index {bad} is outside 0…{n_columns - 1}")
     if data.size and np.issubdtype(data.dtype, np.floating) and not np.all(np.isfinite(data)):
         raise ValueError("values must be finite (found NaN or infinity)")
+
+
+def check_sparse_structure(matrix) -> None:
+    """Raise ``ValueError`` unless a scipy sparse matrix of a compressed or coordinate format
+    (csr, csc, bsr, coo) has indices within its shape and finite values; scipy converts
+    such arrays without checking them, and a bad index crashes the interpreter."""
+    fmt = matrix.format
+    if fmt == "csr":
+        check_csr_structure(matrix)
+    elif fmt == "csc":
+        check_csr_structure(matrix.T)
+    elif fmt == "coo":
+        n_rows, n_columns = matrix.shape
+        row, col = np.asarray(matrix.row), np.asarray(matrix.col)
+        if row.size != col.size or row.size != np.asarray(matrix.data).size:
+            raise ValueError("row, col and data have different lengths")
+        for name, index, size in (("row", row, n_rows), ("column", col, n_columns)):
+            if index.size and (index.min() < 0 or index.max() >= size):
+                bad = index[(index < 0) | (index >= size)][0]
+                raise ValueError(f"{name} index {bad} is outside 0…{size - 1}")
+        data = np.asarray(matrix.data)
+        if data.size and np.issubdtype(data.dtype, np.floating) and not np.isfinite(
+                data).all():
+            raise ValueError("values must be finite (found NaN or infinity)")
+    elif fmt == "bsr":
+        blocks_r, blocks_c = matrix.blocksize
+        shell = sp.csr_matrix((np.ones(matrix.indices.size), matrix.indices, matrix.indptr),
+                              shape=(matrix.shape[0] // blocks_r, matrix.shape[1] // blocks_c))
+        check_csr_structure(shell)

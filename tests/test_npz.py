@@ -159,3 +159,36 @@ def _first_targets(targets, count):
                          targets.half_width, targets.angle_of_view, targets.min_pixels,
                          targets.occluder_width, targets.guaranteed_occluder,
                          targets.region[rows])
+
+
+@pytest.mark.parametrize("fmt", ["csr", "csc", "coo", "bsr"])
+@pytest.mark.parametrize("bad", [-1, 10_000])
+def test_problem_refuses_raw_sparse_arrays_with_bad_indices(fmt, bad):
+    """scipy accepts such arrays unchecked and a compiled kernel then crashes (SIGABRT,
+    SIGSEGV); Problem.from_coverage refuses them first."""
+    import scipy.sparse as sp
+
+    from camplan.problems import Problem
+
+    matrix = sp.coo_matrix((np.ones(3), (np.arange(3), np.arange(3))), shape=(3, 3))
+    matrix = matrix.asformat(fmt)
+    if fmt == "coo":
+        matrix.col[1] = bad
+    else:
+        matrix.indices[1] = bad
+    with pytest.raises(ValueError, match="outside"):
+        Problem.from_coverage(matrix, sense="fix", k=1, cameras=1)
+
+
+def test_a_corrupt_matrix_file_is_one_line_naming_the_file(tmp_path, room10):
+    from camplan.errors import MatrixFileError
+
+    path = room10.save(tmp_path / "m.npz")
+    with np.load(path) as archive:
+        arrays = {key: archive[key] for key in archive.files}
+    arrays["indices"][5] = -1
+    np.savez(tmp_path / "bad.npz", **arrays)
+    with pytest.raises(MatrixFileError) as caught:
+        VisibilityMatrix.load(tmp_path / "bad.npz")
+    assert str(caught.value) == (f"{tmp_path / 'bad.npz'}: indices/indptr: column index -1 "
+                                 f"is outside 0…{room10.shape[1] - 1}")

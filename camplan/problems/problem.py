@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from camplan.csr import check_csr_structure
+from camplan.csr import check_sparse_structure
 from camplan.problems.families import (
     Connectivity,
     Localization,
@@ -92,8 +92,7 @@ def _readonly(array: np.ndarray) -> np.ndarray:
 def _as_csr(matrix: Any) -> sp.csr_matrix:
     """Canonical CSR float64 copy: sorted indices, no explicit zeros, no duplicates."""
     if sp.issparse(matrix):
-        if matrix.format in ("csr", "csc"):  # raw compressed arrays are not checked by scipy
-            check_csr_structure(matrix if matrix.format == "csr" else matrix.T)
+        check_sparse_structure(matrix)  # scipy converts raw index arrays unchecked
         result = sp.csr_matrix(matrix, dtype=np.float64, copy=True)
     else:
         dense = np.asarray(matrix, dtype=np.float64)
