@@ -552,6 +552,10 @@ def test_the_readme_example_loads_and_names_only_shipped_files() -> None:
     assert spec.mounts[0].on == "boundary"
     for mesh in spec.environment.meshes:
         assert (ROOT / "environments" / mesh.file).is_file(), mesh.file
+    for line in text.splitlines():  # the commented-out alternatives name shipped files too
+        if "dxf:" in line and ".dxf" in line:
+            name = line.split("dxf:")[1].split()[0]
+            assert (ROOT / "environments" / name).is_file(), name
     study = Study.from_spec(spec, ROOT / "environments", name="example")
     assert len(study.candidates) > 0 and len(study.targets) > 0
     assert study_warnings(study) == []
