@@ -59,6 +59,8 @@ def test_sigkill_never_leaves_a_mixed_or_partial_result_set(tmp_path: Path) -> N
         seed = _complete_and_consistent(out)
         assert seed in seeds_seen | {run}  # the previous set or this run's, never a mix
         seeds_seen.add(seed)
+    print(f"20 SIGKILLs: the folder ended with {len(seeds_seen) - 1} new complete sets "
+          f"(the other kills left the previous complete set); one run took {duration:.1f} s")
     # leftovers of killed runs (a staging folder, the lock) go with the next complete run
     last = _optimize(out, seed=99)
     assert last.wait(timeout=300) == 0, last.stderr.read()
