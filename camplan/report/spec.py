@@ -5,11 +5,13 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
+
+from camplan.schema import StrictSpec
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Strict(StrictSpec, BaseModel):  # BaseModel named so linters see a pydantic model
+    """A section of the study file (see `camplan.schema.StrictSpec`)."""
 
 
 class GeoreferenceSpec(_Strict):
