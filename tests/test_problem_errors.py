@@ -87,7 +87,7 @@ def test_get_solver_and_warm_start_names_are_checked():
     with pytest.raises(ValueError, match=r"unknown solver 'simplex'; registered solvers: "):
         solvers.get_solver("simplex")
     problem = Problem.from_coverage(MATRIX, "fix", cameras=1)
-    with pytest.raises(ValueError, match=r"warm_start must be a placement, 'greedy' or the name "
+    with pytest.raises(ValueError, match=r"warm_start must be a placement or the name "
                                          r"of a solver \(.*lp.*\), got 'bip'"):
         solvers.solve(problem, "bip", warm_start="bip")  # not itself
 

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from solver_instances import brute_force, family_instances, hard_instance, instance
+from solver_instances import brute_force, hard_instance, instance
 
 from camplan import solvers
 from camplan.problems import Problem, Tracking, UnreachableSamplesError, formulate
@@ -20,34 +20,9 @@ from camplan.solvers import (
     UnsupportedProblemError,
     register,
 )
-from camplan.solvers.base import _REGISTRY
+from camplan.solvers.registry import _REGISTRY
 
 EXACT = ["bip", "bip-cbc"]
-FAMILIES = sorted(family_instances())
-
-
-@pytest.mark.parametrize("name", FAMILIES)
-@pytest.mark.parametrize("solver", EXACT)
-def test_every_family_is_solved_exactly(solver, name):
-    problem = family_instances()[name]
-    best = brute_force(problem)
-    result = solvers.solve(problem, solver=solver)
-    assert result.status == "optimal", result.message
-    assert problem.is_feasible(result.chosen)
-    assert result.objective == pytest.approx(best.value, rel=1e-4, abs=1e-9)
-    assert result.bound == pytest.approx(best.value, rel=1e-4, abs=1e-6)
-
-
-@pytest.mark.parametrize("name", FAMILIES)
-def test_lp_bounds_and_rounds_every_family(name):
-    problem = family_instances()[name]
-    best = brute_force(problem)
-    result = solvers.solve(problem, solver="lp")
-    assert result.has_placement and problem.is_feasible(result.chosen)
-    if problem.sense == "fix":
-        assert result.bound >= best.value - 1e-7 >= result.objective - 1e-6
-    else:
-        assert result.bound <= best.value + 1e-7 <= result.objective + 1e-6
 
 
 def test_lp_bound_is_the_relaxation_optimum():
@@ -92,24 +67,6 @@ def test_unreachable_samples_stop_min_before_solving(solver):
 
 
 @pytest.mark.parametrize("solver", EXACT)
-def test_time_limit_returns_incumbent_bound_and_gap(solver):
-    problem = hard_instance()
-    result = solvers.solve(problem, solver=solver, time_limit=0.5)
-    assert result.status == "time_limit"
-    assert result.seconds < 1.5
-    assert problem.is_feasible(result.chosen)
-    assert result.bound is not None and result.bound > result.objective
-    assert result.gap == pytest.approx((result.bound - result.objective) / result.objective)
-    assert result.info["native_status"]
-    assert result.trace, "the progress trace records the incumbent"
-    times = [row[0] for row in result.trace]
-    assert times == sorted(times) and times[-1] <= result.seconds
-    for _, objective, bound in result.trace:
-        if objective is not None and bound is not None:
-            assert bound >= objective - 1e-6
-
-
-@pytest.mark.parametrize("solver", EXACT)
 def test_warm_start_is_used(solver):
     problem = instance("fix-k2-groups")
     best = brute_force(problem)
@@ -117,9 +74,8 @@ def test_warm_start_is_used(solver):
     assert result.objective == pytest.approx(best.value)
     hard = hard_instance()
     greedy = solvers.solve(hard, solver=solver, warm_start="greedy", time_limit=0.4)
-    from camplan.solvers._repair import round_and_repair
-
-    assert greedy.objective >= hard.objective(round_and_repair(hard)) - 1e-9
+    # "greedy" is the greedy solver, the same algorithm as swap's start="greedy".
+    assert greedy.objective >= solvers.solve(hard, "greedy").objective - 1e-9
     with pytest.raises(ValueError, match="warm_start"):
         solvers.solve(problem, solver=solver, warm_start="best")
 

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from camplan.problems import Formulation
+from camplan.solvers.termination import Clock
 
 #: HiGHS model status name → camplan status. Statuses that stop early with an incumbent
 #: (solution/iteration limits, interrupts) are "feasible"; `model_status` downgrades them to
@@ -130,10 +131,13 @@ def use_threads(highs: Any, threads: int | None) -> None:
 
 class ProgressTrace:
     """Records (seconds, objective, bound) whenever the incumbent or the bound changes, from
-    HiGHS's improving-solution and interrupt callbacks (a few hundred calls per solve)."""
+    HiGHS's improving-solution and interrupt callbacks (a few hundred calls per solve), reports
+    them to the solve's `Clock` (progress) and asks HiGHS to stop once the clock's rules say so
+    (Ctrl-C through `camplan.interrupt`): HiGHS then returns its incumbent and dual bound."""
 
-    def __init__(self, offset_seconds: float) -> None:
-        self.offset = offset_seconds
+    def __init__(self, clock: Clock) -> None:
+        self.clock = clock
+        self.offset = clock.elapsed()
         self.rows: list[tuple[float, float | None, float | None]] = []
 
     @staticmethod
@@ -146,10 +150,22 @@ class ProgressTrace:
                self._finite(data.mip_dual_bound))
         if not self.rows or self.rows[-1][1:] != row[1:]:
             self.rows.append(row)
+            self.clock.report(row[1], row[2])
+        self.stop_if_asked(event)
 
-    def attach(self, highs: Any) -> None:
-        highs.cbMipImprovingSolution.subscribe(self)
-        highs.cbMipInterrupt.subscribe(self)
+    def stop_if_asked(self, event: Any) -> None:
+        """Set HiGHS's user interrupt when the clock saw a stop request (the time limit is
+        HiGHS's own option, so only "interrupted" is passed on)."""
+        self.clock.expired()
+        if self.clock.interrupted:
+            event.data_in.user_interrupt = True
+
+    def attach(self, highs: Any, mip: bool = True) -> None:
+        if mip:
+            highs.cbMipImprovingSolution.subscribe(self)
+            highs.cbMipInterrupt.subscribe(self)
+        highs.cbSimplexInterrupt.subscribe(self.stop_if_asked)
+        highs.cbIpmInterrupt.subscribe(self.stop_if_asked)
 
 
 def model_status(highs: Any) -> str:

@@ -33,14 +33,16 @@ import numpy as np
 
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
-from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
+from camplan.solvers.base import Capabilities, Solver, SolveResult
 from camplan.solvers.metropolis import (
     Chain,
     _check_common,
     calibrated_temperature,
     start_placement,
 )
+from camplan.solvers.registry import register
 from camplan.solvers.swap import _monotone, local_search
+from camplan.solvers.termination import Clock
 
 __all__ = ["Annealing", "temperature_schedule"]
 
@@ -103,9 +105,7 @@ class Annealing(Solver):
     """
 
     name = "annealing"
-    capabilities = Capabilities(senses=frozenset({"min", "fix"}),
-                                features=cov.SUPPORTED_FEATURES, exact=False, has_bound=False,
-                                deterministic=True, time_limit=True)
+    capabilities = Capabilities(features=cov.SUPPORTED_FEATURES, randomized=True)
 
     def __init__(self, cooling: str = "geometric", cooling_rate: float = 0.9,
                  steps_per_temperature: int | None = None,
@@ -141,11 +141,9 @@ class Annealing(Solver):
         self.polish = bool(polish)
         self.max_iterations = max_iterations
 
-    def solve(self, problem: Problem, time_limit: float | None = None,
-              seed: int = 0) -> SolveResult:
-        """`Solver.solve`, after compiling the numba kernels (kept out of the measured time)."""
+    def prepare(self) -> None:
+        """Compile (or load) the numba kernels before the clock starts."""
         cov.warm_up()
-        return super().solve(problem, time_limit=time_limit, seed=seed)
 
     def _temperatures(self, chain: Chain) -> tuple[float, float]:
         deltas = chain.sample_deltas(1000)

@@ -1,25 +1,27 @@
 """The solver interface: `Solver`, `Capabilities`, `SolveResult` and the registry.
 
 A solver is a `Solver` subclass with a ``name``, declared ``capabilities``, a ``status_map``
-from its backend's native statuses to camplan's five, the optional packages it ``requires``
-(imported lazily), configuration in ``__init__`` (scikit-learn style) and a ``_solve`` method.
-Decorate it with `register` inside any module of `camplan.solvers` and it is found by name:
+from its backend's native statuses to camplan's `STATUSES`, the optional packages it
+``requires`` (checked without importing them), configuration in ``__init__`` (scikit-learn
+style), an optional `Solver.prepare` and a ``_solve`` method. Decorate it with
+`camplan.solvers.registry.register` inside any module of `camplan.solvers` and it is found by
+name (docs/design.md, "Solvers"):
 
     @register
     class Greedy(Solver):
         name = "greedy"
-        capabilities = Capabilities(exact=False, has_bound=False)
+        capabilities = Capabilities(has_bound=True, bound_always=False)
 
         def _solve(self, problem, time_limit, seed, clock):
-            chosen = ...
+            chosen = ...           # call clock.expired() between chunks of work
             return self.finish(problem, clock, chosen, status="feasible")
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import math
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -27,23 +29,27 @@ from typing import Any, ClassVar
 import numpy as np
 
 from camplan.problems import Problem
+from camplan.solvers.termination import Clock, Progress
 
 __all__ = [
     "STATUSES",
+    "STOPPED",
     "Capabilities",
     "Clock",
     "SolveResult",
     "Solver",
     "SolverUnavailableError",
     "UnsupportedProblemError",
-    "get_solver",
-    "register",
+    "relative_gap",
 ]
 
-#: The statuses every solver reports (the backend's own status is kept in ``info``).
-STATUSES = ("optimal", "feasible", "time_limit", "infeasible", "error")
+#: The statuses every solver reports (the backend's own status is kept in ``info``):
+#: "time_limit" and "interrupted" (Ctrl-C, `camplan.interrupt`) keep the incumbent, the bound
+#: and the gap found so far.
+STATUSES = ("optimal", "feasible", "time_limit", "interrupted", "infeasible", "error")
 
-_REGISTRY: dict[str, type[Solver]] = {}
+#: Statuses of a solve cut short by a stopping rule.
+STOPPED = ("time_limit", "interrupted")
 
 
 class SolverUnavailableError(RuntimeError):
@@ -116,44 +122,36 @@ class SolveResult:
 
 @dataclass(frozen=True)
 class Capabilities:
-    """What a solver can handle and promise (checked before it runs).
+    """What a solver handles and promises; the defaults are the common case, so a solver
+    states only what is special about it (scikit-learn ``_tags`` style).
 
     ``senses``: subset of {"min", "fix"}; ``features``: the `Problem.FEATURES` it handles;
     ``exact``: returns an optimum (up to its relative ``gap`` option) when it finishes;
-    ``has_bound``: reports a proven bound; ``deterministic``: the same seed gives the same
-    answer; ``time_limit``: honours ``time_limit``.
+    ``has_bound``: reports a proven bound whenever it returns "optimal", "feasible" or a
+    stopped status with a placement, on every problem it supports (``bound_always=False``:
+    only on some problems, e.g. greedy's approximation guarantee); ``randomized``: the answer
+    depends on the seed (so repeating it with other seeds says something; the same seed
+    always gives the same answer, for every solver).
     """
 
     senses: frozenset[str] = frozenset({"min", "fix"})
     features: frozenset[str] = Problem.FEATURES
     exact: bool = False
     has_bound: bool = False
-    deterministic: bool = True
-    time_limit: bool = True
-
-
-class Clock:
-    """Wall time since the solve started, and what is left of the time limit."""
-
-    def __init__(self, time_limit: float | None) -> None:
-        self.start = time.perf_counter()
-        self.time_limit = time_limit
-
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.start
-
-    def remaining(self, floor: float = 0.01) -> float | None:
-        """Seconds left (at least ``floor``), or None without a limit."""
-        if self.time_limit is None:
-            return None
-        return max(self.time_limit - self.elapsed(), floor)
-
-    def expired(self) -> bool:
-        return self.time_limit is not None and self.elapsed() >= self.time_limit
+    bound_always: bool = True
+    randomized: bool = False
 
 
 class Solver:
-    """Base class of every solver; see the module docstring for how to add one."""
+    """Base class of every solver; see the module docstring for how to add one.
+
+    Subclass contract: class attributes ``name``, ``capabilities``, ``requires`` (and
+    ``status_map`` for a backend's native statuses); configuration in ``__init__``;
+    `prepare` (optional, run before the clock starts: compile kernels, import a backend);
+    ``_solve(problem, time_limit, seed, clock)`` returning `finish`'s result. Long loops call
+    ``clock.expired()`` between chunks and, when it is true, return their incumbent with
+    ``status=clock.stop_status()``.
+    """
 
     name: ClassVar[str] = ""
     capabilities: ClassVar[Capabilities] = Capabilities()
@@ -167,13 +165,20 @@ class Solver:
 
     @classmethod
     def is_available(cls) -> tuple[bool, str]:
-        """(True, "") when the solver can run here, else (False, why and how to fix it)."""
+        """(True, "") when the solver can run here, else (False, why and how to fix it).
+
+        A module that is not installed is found without importing anything; an installed one
+        is imported once, which also catches a broken binary wheel.
+        """
         for module, package in cls.requires:
+            hint = f"solver {cls.name!r} needs the optional package {package!r} " \
+                   f"(pip install {package})"
             try:
+                if importlib.util.find_spec(module) is None:
+                    return False, f"{hint}: no module named {module!r}"
                 importlib.import_module(module)
             except Exception as error:  # ImportError, or a broken binary wheel
-                return False, (f"solver {cls.name!r} needs the optional package {package!r} "
-                               f"(pip install {package}): {error}")
+                return False, f"{hint}: {error}"
         return True, ""
 
     @classmethod
@@ -186,9 +191,17 @@ class Solver:
             return False, f"solver {cls.name!r} does not support {', '.join(sorted(missing))}"
         return True, ""
 
-    def solve(self, problem: Problem, time_limit: float | None = None,
-              seed: int = 0) -> SolveResult:
+    def prepare(self) -> None:
+        """Work done once before the clock starts (compiling kernels); no-op by default."""
+
+    def solve(self, problem: Problem, time_limit: float | None = None, seed: int = 0,
+              progress: Progress | None = None) -> SolveResult:
         """Solve ``problem``; the result is also kept in ``self.result_``.
+
+        ``progress(seconds, objective, bound)`` is called when the incumbent or the bound
+        changes and about once a second (`camplan.solvers.termination`). A stop requested
+        through `camplan.interrupt` ends the solve within about a second with status
+        "interrupted" and the incumbent.
 
         Raises `SolverUnavailableError` when the backend is missing, `UnsupportedProblemError`
         for a sense/feature the solver lacks, `camplan.problems.UnreachableSamplesError` for a
@@ -200,6 +213,9 @@ class Solver:
             raise ValueError(f"time_limit must be None or a finite number >= 0, got {time_limit!r}")
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
             raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+        if progress is not None and not callable(progress):
+            raise TypeError(f"progress must be a callable (seconds, objective, bound), "
+                            f"got {type(progress).__name__}")
         ok, why = self.is_available()
         if not ok:
             raise SolverUnavailableError(why)
@@ -207,7 +223,9 @@ class Solver:
         if not ok:
             raise UnsupportedProblemError(why)
         problem.check_reachable()
-        clock = Clock(time_limit)
+        self.prepare()
+        clock = Clock(time_limit, progress)
+        clock.expired()  # a stop requested before the solve began is seen by every solver
         result = self._solve(problem, time_limit, int(seed), clock)
         result.seconds = clock.elapsed()
         result.solver = self.name
@@ -224,10 +242,15 @@ class Solver:
         """Build the result: evaluate ``chosen`` exactly, check it, tighten and check the bound.
 
         A placement that violates a constraint is never reported as a solution: with status
-        optimal/feasible it becomes "error", with time_limit it is reported without objective.
+        optimal/feasible it becomes "error", with a stopped status it is reported without
+        objective. A "time_limit" or "feasible" status of a solve that the clock saw
+        interrupted becomes "interrupted".
         """
         if status not in STATUSES:
             raise ValueError(f"unknown status {status!r}")
+        if clock.interrupted and status in ("time_limit", "feasible"):
+            status = "interrupted"
+            message = message or "stopped on request (Ctrl-C); the incumbent is returned"
         chosen_array = (np.zeros(0, np.int64) if chosen is None
                         else np.flatnonzero(problem.mask(chosen)).astype(np.int64))
         objective = None
@@ -243,22 +266,27 @@ class Solver:
             bound = _tightened(problem, float(bound))
         else:
             bound = None
-        gap = None
-        if bound is not None and objective is not None:
-            gap = max(abs(bound - objective), 0.0) / max(abs(objective), 1e-9)
-            if gap < 1e-9:
-                gap = 0.0
+        gap = relative_gap(bound, objective)
         trace = list(trace or [])
         if objective is not None or bound is not None:
             # The trace always ends at the reported answer (a backend may log nothing).
             final = (clock.elapsed(), objective, bound)
-            if not trace or trace[-1][1:] != final[1:]:
+            if not trace or tuple(trace[-1][1:]) != final[1:]:
                 trace.append(final)
+            clock.report(objective, bound)
         return SolveResult(
             chosen=chosen_array, objective=objective, bound=bound, gap=gap, status=status,
             seconds=clock.elapsed(), trace=trace, solver=self.name,
             message=message, info=dict(info or {}),
         )
+
+
+def relative_gap(bound: float | None, objective: float | None) -> float | None:
+    """|bound − objective| / |objective| (0 below 1e-9; None without both) — the one gap rule."""
+    if bound is None or objective is None:
+        return None
+    gap = max(abs(bound - objective), 0.0) / max(abs(objective), 1e-9)
+    return 0.0 if gap < 1e-9 else gap
 
 
 def _tightened(problem: Problem, bound: float) -> float:
@@ -272,30 +300,3 @@ def _tightened(problem: Problem, bound: float) -> float:
         return float(math.floor(bound + 1e-6)) if integral else bound
     integral = bool(np.all(np.mod(problem.costs, 1) == 0))
     return float(math.ceil(bound - 1e-6)) if integral else bound
-
-
-def register(cls: type[Solver]) -> type[Solver]:
-    """Class decorator: make a `Solver` subclass available by its ``name``."""
-    if not (isinstance(cls, type) and issubclass(cls, Solver)):
-        raise TypeError("register() decorates Solver subclasses")
-    if not cls.name:
-        raise ValueError(f"{cls.__name__} needs a non-empty name")
-    if cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls:
-        existing = _REGISTRY[cls.name]
-        if (existing.__module__, existing.__qualname__) != (cls.__module__, cls.__qualname__):
-            raise ValueError(f"solver name {cls.name!r} is already registered by "
-                             f"{existing.__module__}.{existing.__qualname__}")
-    unknown = set(cls.status_map.values()) - set(STATUSES)
-    if unknown:
-        raise ValueError(f"{cls.__name__}.status_map maps to unknown statuses {sorted(unknown)}")
-    _REGISTRY[cls.name] = cls
-    return cls
-
-
-def get_solver(name: str) -> type[Solver]:
-    """The registered solver class called ``name``."""
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise ValueError(f"unknown solver {name!r}; registered solvers: "
-                         f"{', '.join(sorted(_REGISTRY))}") from None

@@ -1,14 +1,15 @@
 """``bip``: the exact binary integer programme solved by HiGHS through highspy.
 
-The problem's identical target rows are collapsed first (`Problem.collapsed`), dominated
-candidates are forced out (`camplan.problems.reductions`; exact), the BIP of
+The problem is prepared first (`camplan.solvers.prepare`: identical target rows collapsed,
+dominated candidates forced out; both exact), the BIP of
 `camplan.problems.formulation` is passed to HiGHS as column-wise arrays in a single call, and
 the placement is evaluated on the original problem. A warm start — a given placement, the
 greedy placement, or the answer of any registered heuristic run first (e.g. ``"annealing"``)
 — becomes HiGHS's first incumbent, so it also prunes every node whose bound cannot beat it.
 At a time limit the incumbent comes back with HiGHS's dual bound and the gap (status
-"time_limit"); without an incumbent, a greedy placement (`camplan.solvers._repair`) stands in
-so that a feasible answer is still returned.
+"time_limit", or "interrupted" after Ctrl-C through HiGHS's interrupt callback); without an
+incumbent, the repair placement (`camplan.solvers.warm_start.repair_placement`) stands in so
+that a feasible answer is still returned.
 """
 
 from __future__ import annotations
@@ -18,10 +19,12 @@ from typing import Any
 import numpy as np
 
 from camplan.problems import Problem, formulate
-from camplan.problems.reductions import lift, without_dominated
 from camplan.solvers import _highs
-from camplan.solvers._repair import round_and_repair
-from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
+from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.prepare import prepare
+from camplan.solvers.registry import register
+from camplan.solvers.termination import Clock
+from camplan.solvers.warm_start import check_warm_start, repair_placement, warm_start_placement
 
 __all__ = ["Bip"]
 
@@ -40,11 +43,12 @@ class Bip(Solver):
         HiGHS worker threads (None: HiGHS decides). Changing the count between solves restarts
         HiGHS's process-wide thread pool.
     warm_start:
-        A placement (indices or boolean mask) to start from; "greedy" for the greedy
-        placement of `camplan.solvers._repair`; or the name of another registered solver
-        (e.g. "annealing", "swap"), run first with the same seed and, under a time limit, a
-        ``heuristic_share`` of it. HiGHS uses the placement as its first incumbent (and so as
-        a cutoff) when it is feasible; it helps at time limits on large FIX problems.
+        A placement (indices or boolean mask) to start from, or the name of another
+        registered solver (e.g. "greedy", "annealing", "swap"), run first with the same seed
+        and, under a time limit, a ``heuristic_share`` of it
+        (`camplan.solvers.warm_start.warm_start_placement`). HiGHS uses the placement as its
+        first incumbent (and so as a cutoff) when it is feasible; it helps at time limits on
+        large FIX problems.
     heuristic_share:
         Fraction of the time limit a named warm-start solver may use (default 0.2).
     collapse:
@@ -61,7 +65,7 @@ class Bip(Solver):
     """
 
     name = "bip"
-    capabilities = Capabilities(exact=True, has_bound=True, deterministic=True)
+    capabilities = Capabilities(exact=True, has_bound=True)
     status_map = _highs.STATUS_MAP
     requires = (("highspy", "highspy"),)
 
@@ -75,7 +79,7 @@ class Bip(Solver):
             raise ValueError(f"threads must be None or an integer >= 1, got {threads!r}")
         if not 0 < heuristic_share < 1:
             raise ValueError(f"heuristic_share must lie in (0, 1), got {heuristic_share!r}")
-        _check_warm_start(warm_start, self.name)
+        check_warm_start(warm_start, self.name)
         self.gap = float(gap)
         self.threads = threads
         self.warm_start = warm_start
@@ -92,15 +96,9 @@ class Bip(Solver):
 
         start_placement = None
         if self.warm_start is not None:
-            start_placement = _start_placement(problem, self.warm_start, seed, clock,
-                                               self.heuristic_share)
-        reduced = problem.collapsed()[0] if self.collapse else problem
-        dominated = 0
-        if self.reduce:
-            reduced, dominator = without_dominated(reduced)
-            dominated = int(np.count_nonzero(dominator != -1))
-            if start_placement is not None and dominated:
-                start_placement = lift(problem.mask(start_placement).nonzero()[0], dominator)
+            start_placement = warm_start_placement(problem, self.warm_start, seed, clock,
+                                                   self.heuristic_share)
+        reduced, lift_back = prepare(problem, self.collapse, self.reduce)
         formulation = formulate(reduced)
         highs = _highs.new_highs(self.verbose)
         _highs.load(highs, formulation)
@@ -113,9 +111,9 @@ class Bip(Solver):
         _highs.use_threads(highs, self.threads)
         if start_placement is not None:
             start = highspy.HighsSolution()
-            start.col_value = formulation.start(start_placement).tolist()
+            start.col_value = formulation.start(lift_back.to_reduced(start_placement)).tolist()
             highs.setSolution(start)
-        trace = _highs.ProgressTrace(clock.elapsed())
+        trace = _highs.ProgressTrace(clock)
         trace.attach(highs)
         # Set last: the time spent building the model counts against the limit.
         remaining = clock.remaining()
@@ -127,23 +125,22 @@ class Bip(Solver):
         status = self.status_map.get(native, "error")
         info = highs.getInfo()
         has_solution = info.primal_solution_status == highspy.kSolutionStatusFeasible
-        chosen = formulation.placement(highs.getSolution().col_value) if has_solution else None
+        chosen = lift_back(formulation.placement(highs.getSolution().col_value)
+                           if has_solution else None)
         bound = info.mip_dual_bound if status in ("optimal", "time_limit", "feasible") else None
         message = ""
         if chosen is None and status in ("time_limit", "feasible"):
-            fallback = round_and_repair(problem)
+            fallback = repair_placement(problem)
             if problem.is_feasible(fallback):
                 chosen = fallback
-                message = "HiGHS had no incumbent at the time limit; greedy placement returned"
+                message = "HiGHS had no incumbent when it stopped; the repair placement is returned"
         if status == "error" and has_solution:
             status = "feasible"
         if status == "infeasible":
             message = "HiGHS proved the problem infeasible"
         details = {
             "native_status": native,
-            "rows": problem.n_targets,
-            "collapsed_rows": reduced.n_targets,
-            "dominated_candidates": dominated,
+            **lift_back.info,
             "warm_start_objective": None if start_placement is None
             else problem.objective(start_placement),
             "model_columns": formulation.n_columns,
@@ -153,32 +150,3 @@ class Bip(Solver):
             "backend_objective": float(info.objective_function_value) if has_solution else None,
         }
         return self.finish(problem, clock, chosen, status, bound, trace.rows, message, details)
-
-
-def _check_warm_start(warm_start: Any, solver: str) -> None:
-    """Reject a warm-start name that is neither "greedy" nor a registered solver (early, with
-    the list of names)."""
-    if not isinstance(warm_start, str) or warm_start == "greedy":
-        return
-    from camplan.solvers import registered
-
-    names = [name for name in registered() if name != solver]
-    if warm_start not in names:
-        raise ValueError(f"warm_start must be a placement, 'greedy' or the name of a solver "
-                         f"({', '.join(names)}), got {warm_start!r}")
-
-
-def _start_placement(problem: Problem, warm_start: Any, seed: int = 0,
-                     clock: Clock | None = None, share: float = 0.2) -> Any:
-    """The placement a ``warm_start`` option stands for: the placement itself, the greedy
-    placement, or the answer of the named solver (given ``share`` of the time left)."""
-    if isinstance(warm_start, str):
-        if warm_start == "greedy":
-            return round_and_repair(problem)
-        from camplan.solvers import get_solver
-
-        remaining = None if clock is None else clock.remaining()
-        limit = None if remaining is None else share * remaining
-        result = get_solver(warm_start)().solve(problem, time_limit=limit, seed=seed)
-        return result.chosen if result.has_placement else round_and_repair(problem)
-    return warm_start

@@ -1,4 +1,7 @@
-"""``bip-cbc``: the same BIP as ``bip``, solved by the CBC binary bundled with PuLP.
+"""``bip-cbc``: the same prepared BIP as ``bip``, solved by the CBC binary bundled with PuLP.
+
+CBC runs as a subprocess: a Ctrl-C in a terminal reaches it directly (CBC stops and reports
+its incumbent), but the `camplan.interrupt` flag alone does not stop it before its time limit.
 
 The baseline solver: PuLP builds one `LpAffineExpression` per row from the CSR arrays (PuLP
 needs a Python object per coefficient, so this is where camplan's modeling time goes), writes
@@ -17,9 +20,11 @@ from typing import Any
 import numpy as np
 
 from camplan.problems import Formulation, Problem, formulate
-from camplan.solvers._repair import round_and_repair
-from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
-from camplan.solvers.bip import _check_warm_start, _start_placement
+from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.prepare import prepare
+from camplan.solvers.registry import register
+from camplan.solvers.termination import Clock
+from camplan.solvers.warm_start import check_warm_start, repair_placement, warm_start_placement
 
 __all__ = ["BipCbc"]
 
@@ -65,30 +70,33 @@ class BipCbc(Solver):
     threads:
         CBC threads (None: CBC's default, one).
     warm_start:
-        A placement to pass as CBC's MIP start, "greedy", or the name of another registered
-        solver run first (as for ``bip``, with a fifth of the time limit).
+        A placement to pass as CBC's MIP start, or the name of another registered solver run
+        first (as for ``bip``, with a fifth of the time limit).
     collapse:
-        Merge identical target rows before building the model.
+        Merge identical target rows before building the model (exact).
+    reduce:
+        Force out dominated candidates before building the model (exact), as ``bip`` does.
     verbose:
         Echo CBC's log after the solve.
     """
 
     name = "bip-cbc"
-    capabilities = Capabilities(exact=True, has_bound=True, deterministic=True)
+    capabilities = Capabilities(exact=True, has_bound=True)
     status_map = STATUS_MAP
     requires = (("pulp", "pulp"),)
 
     def __init__(self, gap: float = 1e-4, threads: int | None = None, warm_start: Any = None,
-                 collapse: bool = True, verbose: bool = False) -> None:
+                 collapse: bool = True, reduce: bool = True, verbose: bool = False) -> None:
         if not (np.isfinite(gap) and gap >= 0):
             raise ValueError(f"gap must be a finite number >= 0, got {gap!r}")
         if threads is not None and (not isinstance(threads, int) or threads < 1):
             raise ValueError(f"threads must be None or an integer >= 1, got {threads!r}")
-        _check_warm_start(warm_start, self.name)
+        check_warm_start(warm_start, self.name)
         self.gap = float(gap)
         self.threads = threads
         self.warm_start = warm_start
         self.collapse = collapse
+        self.reduce = reduce
         self.verbose = verbose
 
     @classmethod
@@ -109,11 +117,12 @@ class BipCbc(Solver):
                clock: Clock) -> SolveResult:
         import pulp
 
-        reduced = problem.collapsed()[0] if self.collapse else problem
+        reduced, lift_back = prepare(problem, self.collapse, self.reduce)
         formulation = formulate(reduced)
         model, variables = _pulp_model(formulation)
         if self.warm_start is not None:
-            start = formulation.start(_start_placement(problem, self.warm_start, seed, clock))
+            start = formulation.start(lift_back.to_reduced(
+                warm_start_placement(problem, self.warm_start, seed, clock)))
             for variable, value in zip(variables, start.tolist(), strict=True):
                 variable.setInitialValue(value)
         log, failure, offset = "", "", 0.0
@@ -163,7 +172,7 @@ class BipCbc(Solver):
         chosen = None
         if has_solution:
             values = np.array([variable.varValue or 0.0 for variable in variables])
-            chosen = formulation.placement(values)
+            chosen = lift_back(formulation.placement(values))
         sign = -1.0 if formulation.maximize else 1.0  # CBC logs the minimized objective
         bound = None
         final = _FINAL_BOUND.findall(log)
@@ -174,16 +183,15 @@ class BipCbc(Solver):
         trace = _trace(log, sign, offset)
         message = ""
         if chosen is None and status in ("time_limit", "feasible"):
-            fallback = round_and_repair(problem)
+            fallback = repair_placement(problem)
             if problem.is_feasible(fallback):
                 chosen = fallback
-                message = "CBC had no incumbent at the time limit; greedy placement returned"
+                message = "CBC had no incumbent at the time limit; the repair placement is returned"
         if status == "infeasible":
             message = f"CBC: {native}"
         details = {
             "native_status": native,
-            "rows": problem.n_targets,
-            "collapsed_rows": reduced.n_targets,
+            **lift_back.info,
             "model_columns": formulation.n_columns,
             "model_rows": formulation.n_rows,
             "backend_objective": pulp.value(model.objective) if has_solution else None,

@@ -71,8 +71,9 @@ def _lp_bound(problem: Problem, time_limit: float | None,
               collapse: bool = True) -> tuple[float | None, dict[str, Any]]:
     """The LP relaxation's optimal value (HiGHS), not rounded."""
     from camplan.solvers import _highs
+    from camplan.solvers.prepare import prepare
 
-    reduced = problem.collapsed()[0] if collapse else problem
+    reduced, _ = prepare(problem, collapse, reduce=False)
     formulation = formulate(reduced)
     highs = _highs.new_highs(False)
     _highs.load(highs, formulation, integer=False)

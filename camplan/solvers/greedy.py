@@ -43,7 +43,9 @@ import numpy as np
 
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
-from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
+from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.registry import register
+from camplan.solvers.termination import Clock
 
 __all__ = ["Greedy", "GreedyRun", "greedy_placement"]
 
@@ -246,9 +248,8 @@ class Greedy(Solver):
     """
 
     name = "greedy"
-    capabilities = Capabilities(senses=frozenset({"min", "fix"}),
-                                features=cov.SUPPORTED_FEATURES, exact=False, has_bound=True,
-                                deterministic=True, time_limit=True)
+    capabilities = Capabilities(features=cov.SUPPORTED_FEATURES, has_bound=True,
+                                bound_always=False)
 
     def __init__(self, lazy: bool = True, cost_benefit: bool | None = None, prune: bool = True,
                  max_iterations: int | None = None) -> None:
@@ -261,11 +262,9 @@ class Greedy(Solver):
         self.prune = bool(prune)
         self.max_iterations = max_iterations
 
-    def solve(self, problem: Problem, time_limit: float | None = None,
-              seed: int = 0) -> SolveResult:
-        """`Solver.solve`, after compiling the numba kernels (kept out of the measured time)."""
+    def prepare(self) -> None:
+        """Compile (or load) the numba kernels before the clock starts."""
         cov.warm_up()
-        return super().solve(problem, time_limit=time_limit, seed=seed)
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:

@@ -18,7 +18,10 @@ import numpy as np
 from camplan.problems import Problem, formulate
 from camplan.solvers import _highs
 from camplan.solvers._repair import best_rounding
-from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
+from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.prepare import prepare
+from camplan.solvers.registry import register
+from camplan.solvers.termination import Clock
 
 __all__ = ["LpRelaxation"]
 
@@ -38,7 +41,7 @@ class LpRelaxation(Solver):
     """
 
     name = "lp"
-    capabilities = Capabilities(exact=False, has_bound=True, deterministic=True)
+    capabilities = Capabilities(has_bound=True)
     status_map = _highs.STATUS_MAP
     requires = (("highspy", "highspy"),)
 
@@ -54,10 +57,11 @@ class LpRelaxation(Solver):
                clock: Clock) -> SolveResult:
         import highspy
 
-        reduced = problem.collapsed()[0] if self.collapse else problem
+        reduced, lift_back = prepare(problem, self.collapse, reduce=False)
         formulation = formulate(reduced)
         highs = _highs.new_highs(self.verbose)
         _highs.load(highs, formulation, integer=False)
+        _highs.ProgressTrace(clock).attach(highs, mip=False)
         _highs.set_options(highs, {"solver": self.method,
                                    "random_seed": int(seed % 2_147_483_647)})
         _highs.use_threads(highs, None)
@@ -68,8 +72,7 @@ class LpRelaxation(Solver):
         native = _highs.model_status(highs)
         lp_status = self.status_map.get(native, "error")
         info = highs.getInfo()
-        details = {"native_status": native, "rows": problem.n_targets,
-                   "collapsed_rows": reduced.n_targets}
+        details = {"native_status": native, **lift_back.info}
         if lp_status == "infeasible":
             # An infeasible relaxation proves the BIP infeasible.
             return self.finish(problem, clock, None, "infeasible",

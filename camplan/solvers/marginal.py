@@ -18,7 +18,9 @@ import numpy as np
 
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
-from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
+from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.registry import register
+from camplan.solvers.termination import Clock
 
 __all__ = ["Marginal", "marginal_probabilities"]
 
@@ -53,8 +55,7 @@ class Marginal(Solver):
 
     name = "marginal"
     capabilities = Capabilities(senses=frozenset({"fix"}), features=cov.SUPPORTED_FEATURES,
-                                exact=False, has_bound=False, deterministic=True,
-                                time_limit=True)
+                                randomized=True)
 
     def __init__(self, draws: int = 2000, max_iterations: int | None = None) -> None:
         if not isinstance(draws, int) or draws < 0:
@@ -66,11 +67,9 @@ class Marginal(Solver):
         self.draws = draws
         self.max_iterations = max_iterations
 
-    def solve(self, problem: Problem, time_limit: float | None = None,
-              seed: int = 0) -> SolveResult:
-        """`Solver.solve`, after compiling the numba kernels (kept out of the measured time)."""
+    def prepare(self) -> None:
+        """Compile (or load) the numba kernels before the clock starts."""
         cov.warm_up()
-        return super().solve(problem, time_limit=time_limit, seed=seed)
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:
@@ -108,9 +107,9 @@ class Marginal(Solver):
             done += chunk
         placement = np.flatnonzero(best_chosen) if best[1] else np.flatnonzero(base.chosen)
         info = {"draws": done, "evaluated": evaluated}
-        if not best[1] and total:
+        if not best[1] and total and finished:
             return self.finish(problem, clock, placement, status="error", trace=trace, info=info,
                                message="no draw satisfied every exactly-one group")
         return self.finish(problem, clock, placement,
-                           status="feasible" if finished else "time_limit", trace=trace,
+                           status="feasible" if finished else clock.stop_status(), trace=trace,
                            info=info)

@@ -32,9 +32,11 @@ import numpy as np
 
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
-from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
+from camplan.solvers.base import Capabilities, Solver, SolveResult
 from camplan.solvers.greedy import greedy_placement
+from camplan.solvers.registry import register
 from camplan.solvers.swap import _monotone, local_search
+from camplan.solvers.termination import Clock
 
 __all__ = ["Chain", "Metropolis", "calibrated_temperature", "start_placement"]
 
@@ -223,9 +225,7 @@ class Metropolis(Solver):
     """
 
     name = "metropolis"
-    capabilities = Capabilities(senses=frozenset({"min", "fix"}),
-                                features=cov.SUPPORTED_FEATURES, exact=False, has_bound=False,
-                                deterministic=True, time_limit=True)
+    capabilities = Capabilities(features=cov.SUPPORTED_FEATURES, randomized=True)
 
     def __init__(self, temperature: float | None = None, acceptance: float = 0.02,
                  moves: int = 1_000_000, start: Any = None, neighbourhood: int | None = None,
@@ -246,11 +246,9 @@ class Metropolis(Solver):
         self.polish = bool(polish)
         self.max_iterations = max_iterations
 
-    def solve(self, problem: Problem, time_limit: float | None = None,
-              seed: int = 0) -> SolveResult:
-        """`Solver.solve`, after compiling the numba kernels (kept out of the measured time)."""
+    def prepare(self) -> None:
+        """Compile (or load) the numba kernels before the clock starts."""
         cov.warm_up()
-        return super().solve(problem, time_limit=time_limit, seed=seed)
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:

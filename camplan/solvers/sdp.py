@@ -97,14 +97,10 @@ import scipy.sparse as sp
 
 from camplan.problems import Formulation, Problem, formulate
 from camplan.solvers._repair import best_rounding, round_and_repair
-from camplan.solvers.base import (
-    Capabilities,
-    Clock,
-    Solver,
-    SolveResult,
-    UnsupportedProblemError,
-    register,
-)
+from camplan.solvers.base import Capabilities, Solver, SolveResult, UnsupportedProblemError
+from camplan.solvers.prepare import prepare
+from camplan.solvers.registry import register
+from camplan.solvers.termination import Clock
 
 __all__ = [
     "AUTO_FULL_ORDER",
@@ -407,7 +403,7 @@ def lifted_size(problem: Problem, lift: str = "auto", products: str = "related",
     estimates of rows and non-zeros; `lift` reports the exact counts)."""
     _check_options(lift, products)
     _check_backend(backend)
-    reduced = problem.collapsed()[0] if collapse else problem
+    reduced = prepare(problem, collapse, reduce=False).problem
     return _plan(_Shape(formulate(reduced)), lift, products, backend)[3]
 
 
@@ -441,7 +437,7 @@ def lift(problem: Problem, lift: str = "auto", products: str = "related",
     ``memory_limit``."""
     _check_options(lift, products)
     _check_backend(backend)
-    reduced = problem.collapsed()[0] if collapse else problem
+    reduced = prepare(problem, collapse, reduce=False).problem
     return _build(_Shape(formulate(reduced)), lift, products, memory_limit, backend)
 
 
@@ -731,7 +727,7 @@ def sdp_bound(problem: Problem, backend: str = "scs", lift: str = "auto",
     """
     _check_backend(backend)
     _check_options(lift, products)
-    reduced = problem.collapsed()[0] if collapse else problem
+    reduced = prepare(problem, collapse, reduce=False).problem
     shape = _Shape(formulate(reduced))
     model = _build(shape, lift, products, memory_limit, backend)
     info = model.size.as_info()
@@ -799,8 +795,8 @@ class Sdp(Solver):
     """
 
     name = "sdp"
-    capabilities = Capabilities(features=frozenset(_SUPPORTED), exact=False, has_bound=True,
-                                deterministic=True, time_limit=True)
+    capabilities = Capabilities(features=frozenset(_SUPPORTED), has_bound=True,
+                                randomized=True)
     status_map = STATUS_MAP
     requires = (("cvxpy", "cvxpy"), ("scs", "scs"))
 
@@ -837,7 +833,7 @@ class Sdp(Solver):
                 raise SolverUnavailableError(
                     f"backend 'clarabel' needs the optional package 'clarabel' "
                     f"(pip install clarabel): {error}") from error
-        reduced = problem.collapsed()[0] if self.collapse else problem
+        reduced = prepare(problem, self.collapse, reduce=False).problem
         formulation = formulate(reduced)
         shape = _Shape(formulation)
         in_y, mult_g, mult_e, size = _plan(shape, self.lift, self.products, self.backend)

@@ -26,8 +26,10 @@ import numpy as np
 
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
-from camplan.solvers.base import Capabilities, Clock, Solver, SolveResult, register
+from camplan.solvers.base import Capabilities, Solver, SolveResult
 from camplan.solvers.greedy import greedy_placement
+from camplan.solvers.registry import register
+from camplan.solvers.termination import Clock
 
 __all__ = ["Swap", "local_search"]
 
@@ -101,9 +103,7 @@ class Swap(Solver):
     """
 
     name = "swap"
-    capabilities = Capabilities(senses=frozenset({"min", "fix"}),
-                                features=cov.SUPPORTED_FEATURES, exact=False, has_bound=False,
-                                deterministic=True, time_limit=True)
+    capabilities = Capabilities(features=cov.SUPPORTED_FEATURES, randomized=True)
 
     def __init__(self, start: Any = None, max_iterations: int | None = None,
                  restarts: int = 1) -> None:
@@ -119,11 +119,9 @@ class Swap(Solver):
         self.max_iterations = max_iterations
         self.restarts = restarts
 
-    def solve(self, problem: Problem, time_limit: float | None = None,
-              seed: int = 0) -> SolveResult:
-        """`Solver.solve`, after compiling the numba kernels (kept out of the measured time)."""
+    def prepare(self) -> None:
+        """Compile (or load) the numba kernels before the clock starts."""
         cov.warm_up()
-        return super().solve(problem, time_limit=time_limit, seed=seed)
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:
