@@ -36,7 +36,8 @@ def compare(
 ) -> None:
     """Run several solvers on one study: an HTML report (and a Markdown twin) with the table of
     objective / bound / gap / seconds, convergence traces and every placement's map."""
-    from camplan.report.compare import run_comparison, write_reports
+    from camplan.evaluation.comparison import run_comparison
+    from camplan.report.compare import write_reports
 
     names = [name.strip() for name in solvers.split(",") if name.strip()]
     if not names:

@@ -1,8 +1,8 @@
 """Solver comparison reports: one study, several solvers, one HTML page and its Markdown twin.
 
-The table gives, per solver, the median objective and seconds over its runs (randomized
-solvers run once per seed 0..R−1; exact ones once), the best bound, the gap of the median run
-and the Monte-Carlo η of the median run's placement. Figures: convergence traces, objective
+The runs come from `camplan.evaluation.comparison.run_comparison`. The table gives, per
+solver, the median objective and seconds over its runs, the best bound, the gap of the median
+run and the Monte-Carlo η of the median run's placement. Figures: convergence traces, objective
 and time bars, and every solver's placement map side by side.
 """
 
@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import base64
 import html
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,60 +17,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from camplan.atomic import atomic_path, write_text
-from camplan.evaluation import monte_carlo
-from camplan.progress import progress_bar
+from camplan.evaluation.comparison import Comparison
 from camplan.report.plots import plot_placement, plot_solver_bars, plot_traces
-from camplan.solvers import get_solver, solve
-
-
-@dataclass
-class Comparison:
-    """What :func:`run_comparison` measured. ``rows``: one dict per solver (``solver``,
-    ``objective``, ``bound``, ``gap``, ``seconds``, ``eta``, ``status``, ``runs``);
-    ``results``/``estimates``: the median run's result and Monte-Carlo estimate per solver."""
-
-    study: Any
-    problem: Any
-    rows: list[dict] = field(default_factory=list)
-    results: dict = field(default_factory=dict)
-    estimates: dict = field(default_factory=dict)
-
-
-def _median_run(runs: list, sense: str) -> Any:
-    """The run whose objective is the (lower) median; runs without a placement sort last."""
-    sign = -1 if sense == "fix" else 1
-    ordered = sorted(runs, key=lambda r: (r.objective is None,
-                                          0 if r.objective is None else sign * r.objective))
-    return ordered[(len(ordered) - 1) // 2]
-
-
-def run_comparison(study: Any, problem: Any, solvers: list[str], repeats: int = 3,
-                   time_limit: float | None = 30.0, samples: int = 20_000,
-                   progress: bool | None = None) -> Comparison:
-    """Run every solver (``repeats`` seeds for randomized ones) and evaluate its median run."""
-    comparison = Comparison(study, problem)
-    plans = [(name, 1 if get_solver(name).capabilities.exact else repeats) for name in solvers]
-    with progress_bar(sum(n for _, n in plans), "solvers", progress) as advance:
-        for name, count in plans:
-            runs = []
-            for seed in range(count):
-                runs.append(solve(problem, name, time_limit=time_limit, seed=seed))
-                advance()
-            median = _median_run(runs, problem.sense)
-            bounds = [r.bound for r in runs if r.bound is not None]
-            best_bound = (min(bounds) if problem.sense == "fix" else max(bounds)) if bounds \
-                else None
-            estimate = (monte_carlo(study, median, samples=samples, seed=0, k=problem.k,
-                                    map_cell=(study.spec.targets.sampling.spacing or 1) / 2,
-                                    progress=False) if median.has_placement else None)
-            comparison.results[name], comparison.estimates[name] = median, estimate
-            comparison.rows.append({
-                "solver": name, "objective": median.objective, "bound": best_bound,
-                "gap": median.gap, "seconds": float(np.median([r.seconds for r in runs])),
-                "eta": None if estimate is None else estimate.eta, "status": median.status,
-                "runs": count, "cameras": int(median.chosen.size),
-                "objectives": [r.objective for r in runs]})
-    return comparison
 
 
 def _save(figure, path: Path) -> Path:
