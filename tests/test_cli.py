@@ -177,7 +177,7 @@ def test_compare_writes_html_and_markdown(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     assert [row["solver"] for row in report["rows"]] == ["bip", "greedy", "swap"]
-    assert [row["runs"] for row in report["rows"]] == [1, 2, 2]
+    assert [row["runs"] for row in report["rows"]] == [1, 1, 2]  # greedy is not randomized: one run
     page = (tmp_path / "report.html").read_text()
     assert page.count("<tr>") == 1 + 3  # header and one row per solver
     assert page.count("data:image/png;base64,") == 3
