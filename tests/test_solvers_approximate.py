@@ -17,12 +17,15 @@ from solver_instances import INSTANCES, brute_force, instance, random_coverage
 from camplan import solvers
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
+from camplan.solvers import marginal as marginal_module
+from camplan.solvers import swap as swap_module
 from camplan.solvers.annealing import temperature_schedule
 from camplan.solvers.base import Clock
 from camplan.solvers.greedy import greedy_placement
 from camplan.solvers.marginal import marginal_probabilities
-from camplan.solvers.metropolis import Chain, start_placement
+from camplan.solvers.metropolis import Chain
 from camplan.solvers.swap import local_search
+from camplan.solvers.warm_start import initial_placement as start_placement
 
 APPROXIMATE = ["greedy", "swap", "marginal", "metropolis", "annealing"]
 #: Enough Metropolis proposals for the 12-candidate instances, small enough to stay fast.
@@ -137,7 +140,8 @@ def test_swap_gains_stay_exact():
     placement, moves, stopped = local_search(problem, np.array([0, 2, 4]), Clock(None))
     assert moves > 0 and stopped is None
     state = cov.State.of(model, scoring, placement)
-    gains = cov.exact_gains(state.counts, scoring.row_value, model.threshold, *model.columns)
+    gains = swap_module.exact_gains(state.counts, scoring.row_value, model.threshold,
+                                    *model.columns)
     for candidate in np.flatnonzero(~state.chosen):
         expected = problem.covered_weight([*placement, candidate]) - \
             problem.covered_weight(placement)
@@ -328,11 +332,11 @@ def test_marginal_draws_follow_the_marginal_distribution():
     scoring = model.scoring(problem)
     base = cov.State.of(model, scoring, np.zeros(0, np.int64))
     log_p = np.log(marginal_probabilities(problem))
-    orders = cov.marginal_orders(log_p, 4000, np.random.default_rng(0))
+    orders = marginal_module.marginal_orders(log_p, 4000, np.random.default_rng(0))
     picks = np.zeros(4)
     for order in orders:
         chosen = np.zeros(4, bool)
-        cov.marginal_draws(order[None], log_p, base.counts, base.sizes, base.sums,
+        marginal_module.marginal_draws(order[None], log_p, base.counts, base.sizes, base.sums,
                            base.occupancy, base.chosen, chosen, np.zeros(3), np.zeros((4, 2)),
                            model.columns, model.packing, scoring.as_tuple(), model.threshold)
         picks[np.flatnonzero(chosen)] += 1

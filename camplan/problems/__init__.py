@@ -13,6 +13,7 @@ from camplan.problems.families import (
 )
 from camplan.problems.formulation import Formulation, formulate
 from camplan.problems.problem import (
+    BUDGET_TOLERANCE,
     COVERAGE_TOLERANCE,
     Feasibility,
     Problem,
@@ -21,6 +22,7 @@ from camplan.problems.problem import (
 from camplan.problems.reductions import dominated_candidates, dominators, without_dominated
 
 __all__ = [
+    "BUDGET_TOLERANCE",
     "COVERAGE_TOLERANCE",
     "Connectivity",
     "Feasibility",

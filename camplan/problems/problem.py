@@ -43,6 +43,10 @@ __all__ = ["Feasibility", "Problem", "UnreachableSamplesError"]
 #: absorbs floating-point sums of fractional (partial-coverage) entries and MIP tolerances.
 COVERAGE_TOLERANCE = 1e-6
 
+#: A placement keeps the budget when its cost sum is at most budget + BUDGET_TOLERANCE (the
+#: one budget slack; the search kernels use half of it, `camplan.solvers._packing`).
+BUDGET_TOLERANCE = 1e-9
+
 _SENSES = {"min": "min", "min_cam": "min", "fix": "fix", "fix_cam": "fix"}
 
 Placement = Any  # candidate indices, an (N,) boolean mask, or anything with a `.chosen` array
@@ -341,7 +345,8 @@ class Problem:
             raise ValueError(
                 f"{self.forced_in.size} candidates are forced in but cameras={self.cameras}"
             )
-        if self.budget is not None and self.costs[self.forced_in].sum() > self.budget + 1e-9:
+        if self.budget is not None and \
+                self.costs[self.forced_in].sum() > self.budget + BUDGET_TOLERANCE:
             raise ValueError("the forced-in candidates alone exceed the budget")
         for name, matrix in (("group", self.groups), ("exactly-one group", self.exactly_one)):
             over = np.flatnonzero(matrix @ forced > 1)
@@ -589,7 +594,7 @@ class Problem:
             reasons.append(f"forced-out candidates {_few(present)} are chosen")
         if self.cameras is not None and mask.sum() > self.cameras:
             reasons.append(f"{int(mask.sum())} cameras chosen, at most {self.cameras} allowed")
-        if self.budget is not None and self.costs @ chosen > self.budget + 1e-9:
+        if self.budget is not None and self.costs @ chosen > self.budget + BUDGET_TOLERANCE:
             reasons.append(f"total cost {self.costs @ chosen:g} exceeds the budget {self.budget:g}")
         over = np.flatnonzero(self.groups @ chosen > 1)
         if over.size:
@@ -634,7 +639,7 @@ class Problem:
         if self.cameras is not None and mask.sum() >= self.cameras:
             allowed[:] = False
         if self.budget is not None:
-            allowed &= self.costs <= self.budget - self.costs @ chosen + 1e-9
+            allowed &= self.costs <= self.budget - self.costs @ chosen + BUDGET_TOLERANCE
         for matrix in (self.groups, self.exactly_one):
             if matrix.shape[0]:
                 full = (matrix @ chosen >= 1).astype(np.float64)

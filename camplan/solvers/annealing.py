@@ -33,16 +33,13 @@ import numpy as np
 
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
+from camplan.solvers import metropolis
 from camplan.solvers.base import Capabilities, Solver, SolveResult
-from camplan.solvers.metropolis import (
-    Chain,
-    _check_common,
-    calibrated_temperature,
-    start_placement,
-)
+from camplan.solvers.metropolis import Chain, calibrated_temperature, check_chain_options
 from camplan.solvers.registry import register
-from camplan.solvers.swap import _monotone, local_search
-from camplan.solvers.termination import Clock
+from camplan.solvers.swap import local_search
+from camplan.solvers.termination import Clock, best_so_far
+from camplan.solvers.warm_start import initial_placement
 
 __all__ = ["Annealing", "temperature_schedule"]
 
@@ -113,7 +110,7 @@ class Annealing(Solver):
                  final_temperature: float | None = None, initial_acceptance: float = 0.5,
                  restarts: int = 5, start: Any = None, neighbourhood: int | None = None,
                  polish: bool = True, max_iterations: int | None = None) -> None:
-        _check_common(max_iterations, neighbourhood, start)
+        check_chain_options(max_iterations, neighbourhood, start)
         if cooling not in COOLING:
             raise ValueError(f"cooling must be one of {COOLING}, got {cooling!r}")
         if not 0 < cooling_rate < 1:
@@ -144,6 +141,7 @@ class Annealing(Solver):
     def prepare(self) -> None:
         """Compile (or load) the numba kernels before the clock starts."""
         cov.warm_up()
+        metropolis.warm_up_kernels()
 
     def _temperatures(self, chain: Chain) -> tuple[float, float]:
         deltas = chain.sample_deltas(1000)
@@ -161,7 +159,7 @@ class Annealing(Solver):
         start = self.start if self.start is not None else (
             "greedy" if problem.sense == "min" else "random")
         n = problem.n_candidates
-        chain = Chain(problem, start_placement(problem, start, seed, 0, clock),
+        chain = Chain(problem, initial_placement(problem, start, seed, 0, clock),
                       cov.new_rng(seed, 1), self.neighbourhood)
         trace: list = []
         if chain.found:
@@ -178,7 +176,7 @@ class Annealing(Solver):
         for restart in range(self.restarts):
             if restart:
                 again = "greedy" if isinstance(start, str) and start == "greedy" else "random"
-                chain.reset_to(start_placement(problem, again, seed, restart, clock))
+                chain.reset_to(initial_placement(problem, again, seed, restart, clock))
             runs += 1
             for temperature in schedule:
                 if not chain.run(steps, float(temperature), clock, trace):
@@ -195,6 +193,6 @@ class Annealing(Solver):
                 "stages": int(schedule.size), "steps_per_temperature": steps,
                 "moves": chain.moves, "accepted": chain.accepted, "restarts": runs,
                 "polish_moves": polish_moves}
-        trace = _monotone(trace, problem.sense)
+        trace = best_so_far(trace, problem.sense)
         return self.finish(problem, clock, best, status="feasible" if finished else "time_limit",
                            trace=trace, info=info)

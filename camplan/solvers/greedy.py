@@ -43,11 +43,53 @@ import numpy as np
 
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
+from camplan.solvers._counts import jit, jit_inline
+from camplan.solvers._packing import Packing
 from camplan.solvers.base import Capabilities, Solver, SolveResult
 from camplan.solvers.registry import register
-from camplan.solvers.termination import Clock
+from camplan.solvers.termination import Clock, MaxIterations
 
 __all__ = ["Greedy", "GreedyRun", "greedy_placement"]
+
+
+
+# ---------------------------------------------------------------------------- kernels
+
+
+@jit_inline
+def surrogate_gain(column, counts, row_value, k, threshold, col_ptr, col_rows, col_vals):
+    """Σ_j r_j (min(c_j + a_ji, k) − c_j) over the samples not yet covered: the increase of the
+    submodular surrogate Σ_j r_j min(c_j, k) ("every sample split into k instances")."""
+    gain = 0.0
+    for p in range(col_ptr[column], col_ptr[column + 1]):
+        j = col_rows[p]
+        count = counts[j]
+        if count < threshold:
+            after = count + col_vals[p]
+            gain += row_value[j] * ((after if after < k else k) - count)
+    return gain
+
+
+@jit
+def surrogate_gains(eligible, counts, row_value, k, threshold, col_ptr, col_rows, col_vals):
+    """(N,) `surrogate_gain` of every eligible candidate (0 elsewhere), O(nnz)."""
+    n = col_ptr.size - 1
+    gains = np.zeros(n)
+    for i in range(n):
+        if eligible[i]:
+            gains[i] = surrogate_gain(i, counts, row_value, k, threshold, col_ptr, col_rows,
+                                      col_vals)
+    return gains
+
+
+def warm_up_kernels() -> None:
+    """Compile (or load) this module's kernels on a tiny problem."""
+    model, scoring, state = cov.tiny()
+    surrogate_gains(np.ones(3, bool), state.counts, scoring.row_value, model.k,
+                    model.threshold, *model.columns)
+    surrogate_gain(1, state.counts, scoring.row_value, model.k, model.threshold,
+                   *model.columns)
+
 
 _ONE_MINUS_INV_E = 1.0 - 1.0 / math.e
 
@@ -96,6 +138,7 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
     and ``max_iterations`` (additions beyond the forced-in cameras) stop early.
     """
     cov.warm_up()
+    warm_up_kernels()
     model = cov.CoverageModel.of(problem)
     scoring = model.scoring(problem)
     clock = clock or Clock(None)
@@ -104,7 +147,7 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
     row_value = scoring.row_value
     k, threshold = model.k, model.threshold
     costs = model.costs
-    packing = cov.Packing(problem, model)
+    packing = Packing(problem, model)
     counts = np.zeros(model.n_targets)
     covered = 0.0
     order: list[int] = []
@@ -135,7 +178,7 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
     fresh_at = np.full(model.n_candidates, -1, np.int64)
     if lazy:
         eligible = packing.eligible_mask()
-        gains = cov.surrogate_gains(eligible, counts, row_value, k, threshold, *columns)
+        gains = surrogate_gains(eligible, counts, row_value, k, threshold, *columns)
         evaluations += int(eligible.sum())
         fresh_at[eligible] = 0
         for candidate in np.flatnonzero(eligible & (gains > 0)):
@@ -161,7 +204,7 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
                 if fresh_at[candidate] == steps:
                     best = candidate
                     break
-                gain = cov.surrogate_gain(candidate, counts, row_value, k, threshold, *columns)
+                gain = surrogate_gain(candidate, counts, row_value, k, threshold, *columns)
                 evaluations += 1
                 fresh_at[candidate] = steps
                 if gain > 0:
@@ -169,7 +212,7 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
                                           candidate))
         else:
             eligible = packing.eligible_mask()
-            gains = cov.surrogate_gains(eligible, counts, row_value, k, threshold, *columns)
+            gains = surrogate_gains(eligible, counts, row_value, k, threshold, *columns)
             evaluations += int(eligible.sum())
             positive = np.flatnonzero(eligible & (gains > 0))
             if positive.size:
@@ -196,7 +239,7 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
         members = np.array([m for m in members if packing.is_eligible(int(m))], np.int64)
         if not members.size:
             continue
-        gains = np.array([cov.surrogate_gain(int(m), counts, row_value, k, threshold, *columns)
+        gains = np.array([surrogate_gain(int(m), counts, row_value, k, threshold, *columns)
                           for m in members])
         add(int(members[np.lexsort((members, -gains))[0]]))
         prefix_values.append(objective())
@@ -253,10 +296,7 @@ class Greedy(Solver):
 
     def __init__(self, lazy: bool = True, cost_benefit: bool | None = None, prune: bool = True,
                  max_iterations: int | None = None) -> None:
-        if max_iterations is not None and (not isinstance(max_iterations, int)
-                                           or max_iterations < 0):
-            raise ValueError(f"max_iterations must be None or an integer >= 0, "
-                             f"got {max_iterations!r}")
+        MaxIterations.parse(max_iterations)
         self.lazy = bool(lazy)
         self.cost_benefit = cost_benefit
         self.prune = bool(prune)
@@ -265,6 +305,7 @@ class Greedy(Solver):
     def prepare(self) -> None:
         """Compile (or load) the numba kernels before the clock starts."""
         cov.warm_up()
+        warm_up_kernels()
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:

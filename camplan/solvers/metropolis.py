@@ -32,13 +32,142 @@ import numpy as np
 
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
+from camplan.solvers import swap
+from camplan.solvers._counts import (
+    _below,
+    _uniform,
+    addition_delta,
+    apply_column,
+    apply_move,
+    jit,
+    score,
+)
+from camplan.solvers._packing import can_enter
 from camplan.solvers.base import Capabilities, Solver, SolveResult
-from camplan.solvers.greedy import greedy_placement
 from camplan.solvers.registry import register
-from camplan.solvers.swap import _monotone, local_search
-from camplan.solvers.termination import Clock
+from camplan.solvers.swap import local_search
+from camplan.solvers.termination import Clock, MaxIterations, best_so_far
+from camplan.solvers.warm_start import check_start, initial_placement
 
-__all__ = ["Chain", "Metropolis", "calibrated_temperature", "start_placement"]
+__all__ = ["Chain", "Metropolis", "calibrated_temperature", "check_chain_options",
+           "warm_up_kernels"]
+
+
+
+# ---------------------------------------------------------------------------- kernel
+
+
+@jit
+def metropolis_chunk(n_moves, temperature, fixed_size, rng, state, best_slots, best, trace,
+                     deltas, columns, rows, packing, scoring, threshold, nb_ptr, nb_idx):
+    """Run ``n_moves`` Metropolis proposals at ``temperature`` on ``state``.
+
+    Moves: exchange (a random removable chosen camera for a random candidate — among its
+    neighbours ``nb_idx[nb_ptr[out]:nb_ptr[out+1]]`` when ``nb_ptr`` is not empty), and, unless
+    ``fixed_size`` (or while below the camera limit), additions and removals. A proposal that
+    breaks a packing constraint is rejected outright. Acceptance (standard Metropolis rule):
+    Δ = score' − score ≥ 0 always; otherwise with probability exp(Δ / T) (never at T = 0).
+
+    ``best_slots`` (N,) int32 / ``best`` float64 [score, n slots, found]: the best feasible
+    state seen (its removable cameras; the forced-in ones are implied). ``trace`` (B, 2)
+    float64 gets (move number, score) of every new best while it has room; ``best[3]``
+    counts the rows written. With ``deltas`` non-empty nothing is applied: the Δ of the first
+    ``deltas.size`` feasible proposals are written there instead (temperature calibration).
+
+    Returns (proposals that kept packing, accepted moves, deltas written).
+    """
+    chosen, slots, counts = state.chosen, state.slots, state.counts
+    occupancy, sizes, sums = state.occupancy, state.sizes, state.sums
+    col_ptr, col_rows, col_vals = columns
+    signature, max_cameras = packing.signature, packing.max_cameras
+    row_value, camera_term = scoring.row_value, scoring.camera_term
+    feasible_from = scoring.feasible_from
+    n_candidates = chosen.size
+    dry_run = deltas.size > 0
+    n_deltas = 0
+    feasible_proposals = 0
+    accepted = 0
+    use_neighbours = nb_ptr.size > 0
+    no_gains = np.zeros(0)
+    for move in range(n_moves):
+        u = _uniform(rng)
+        if fixed_size:
+            kind = 1 if (sizes[1] < max_cameras and u < 0.5) else 0
+        else:
+            kind = 0 if u < 0.5 else (1 if u < 0.75 else 2)  # 0 exchange, 1 add, 2 remove
+        out = -1
+        into = -1
+        if kind != 1:
+            if sizes[0] == 0:
+                continue
+            out = slots[_below(rng, sizes[0])]
+        if kind != 2:
+            if use_neighbours and out >= 0:
+                degree = nb_ptr[out + 1] - nb_ptr[out]
+                if degree == 0:
+                    continue
+                into = nb_idx[nb_ptr[out] + _below(rng, degree)]
+            else:
+                into = _below(rng, n_candidates)
+            if not can_enter(into, out, chosen, occupancy, sums[1], sizes[1], packing):
+                continue
+        elif signature[out] != -1:
+            continue
+        feasible_proposals += 1
+        # ΔW by straight passes (faster than the merge walk of move_delta, whose branches
+        # mispredict): take ``out`` off the counts, read ``into`` against them, restore.
+        change = 0.0
+        if out >= 0:
+            change = apply_column(out, -1.0, counts, row_value, threshold, col_ptr, col_rows,
+                                  col_vals)
+        if into >= 0:
+            change += addition_delta(into, counts, row_value, threshold, col_ptr, col_rows,
+                                     col_vals)
+        if out >= 0:
+            apply_column(out, 1.0, counts, row_value, threshold, col_ptr, col_rows, col_vals)
+        term_change = (camera_term[into] if into >= 0 else 0.0) - \
+            (camera_term[out] if out >= 0 else 0.0)
+        before = score(sums[0], sums[2], scoring)
+        after = score(sums[0] + change, sums[2] + term_change, scoring)
+        delta = after - before
+        if dry_run:
+            deltas[n_deltas] = delta
+            n_deltas += 1
+            if n_deltas == deltas.size:
+                break
+            continue
+        if delta < 0.0:
+            if temperature <= 0.0 or _uniform(rng) >= math.exp(delta / temperature):
+                continue
+        accepted += 1
+        apply_move(out, into, state, no_gains, columns, rows, packing, scoring, threshold)
+        if sums[0] >= feasible_from and (best[2] == 0.0 or after > best[0] + 1e-9):
+            best[0] = after
+            best[1] = sizes[0]
+            best[2] = 1.0
+            best_slots[:sizes[0]] = slots[:sizes[0]]
+            written = np.int64(best[3])
+            if written < trace.shape[0]:
+                trace[written, 0] = move
+                trace[written, 1] = after
+                best[3] += 1.0
+    return feasible_proposals, accepted, n_deltas
+
+
+def warm_up_kernels() -> None:
+    """Compile (or load) this module's kernel (and swap's, for the polish) on a tiny problem."""
+    swap.warm_up_kernels()
+    model, scoring, state = cov.tiny()
+    empty = np.zeros(0, np.int64)
+    for fixed in (True, False):
+        for deltas, nb_ptr, nb_idx in ((np.zeros(0), empty, np.zeros(0, np.int32)),
+                                       (np.zeros(3), np.zeros(4, np.int64),
+                                        np.zeros(2, np.int32))):
+            metropolis_chunk(10, 1.0, fixed, cov.new_rng(0), state.as_tuple(),
+                             np.zeros(3, np.int32), np.zeros(4), np.zeros((4, 2)), deltas,
+                             model.columns, model.rows, model.packing, scoring.as_tuple(),
+                             model.threshold, nb_ptr, nb_idx)
+
 
 #: Moves per kernel call: between calls the clock is checked and the trace extended.
 CHUNK = 20_000
@@ -119,7 +248,7 @@ class Chain:
         applied; proposals that break packing are skipped)."""
         deltas = np.zeros(count)
         tries = max(50 * count, 10_000)
-        _, _, written = cov.metropolis_chunk(
+        _, _, written = metropolis_chunk(
             tries, 1.0, self.fixed_size, self.rng, self.state.as_tuple(), self.best_slots,
             self.best, self.trace_buffer, deltas, self.model.columns, self.model.rows,
             self.model.packing, self.score_tuple, self.model.threshold, self.nb_ptr, self.nb_idx)
@@ -145,7 +274,7 @@ class Chain:
                 chunk = min(chunk, max(int(self.rate * remaining / 4), 200))
             started = clock.elapsed()
             self.best[3] = 0.0
-            proposals, accepted, _ = cov.metropolis_chunk(
+            proposals, accepted, _ = metropolis_chunk(
                 chunk, float(temperature), self.fixed_size, self.rng, self.state.as_tuple(),
                 self.best_slots, self.best, self.trace_buffer, no_deltas, self.model.columns,
                 self.model.rows, self.model.packing, self.score_tuple, self.model.threshold,
@@ -153,9 +282,9 @@ class Chain:
             ended = clock.elapsed()
             if ended > started:
                 self.rate = chunk / (ended - started)
-            for move, score in self.trace_buffer[:int(self.best[3])]:
+            for move, value in self.trace_buffer[:int(self.best[3])]:
                 seconds = started + (ended - started) * (move + 1) / chunk
-                trace.append((offset + seconds, -score if self.sense == "min" else score, None))
+                trace.append((offset + seconds, -value if self.sense == "min" else value, None))
             done += chunk
             self.moves += chunk
             self.proposals += int(proposals)
@@ -172,27 +301,13 @@ def calibrated_temperature(deltas: np.ndarray, acceptance: float) -> float:
     return float(worse.mean() / -math.log(acceptance))
 
 
-def start_placement(problem: Problem, start: Any, seed: int, stream: int,
-                    clock: Clock | None = None) -> np.ndarray:
-    """"random" (`_coverage.random_placement` with the seed and stream), "greedy", or given
-    candidate indices / a boolean mask."""
-    if isinstance(start, str):
-        if start == "greedy":
-            return greedy_placement(problem, clock=clock).chosen
-        if start == "random":
-            model = cov.CoverageModel.of(problem)
-            return cov.random_placement(problem, model, np.random.default_rng([seed, stream]))
-        raise ValueError(f"start must be 'random', 'greedy' or a placement, got {start!r}")
-    return np.flatnonzero(problem.mask(start))
-
-
-def _check_common(max_iterations: Any, neighbourhood: Any, start: Any) -> None:
-    if max_iterations is not None and (not isinstance(max_iterations, int) or max_iterations < 0):
-        raise ValueError(f"max_iterations must be None or an integer >= 0, got {max_iterations!r}")
+def check_chain_options(max_iterations: Any, neighbourhood: Any, start: Any) -> None:
+    """The options metropolis and annealing share: ``max_iterations``, ``neighbourhood``,
+    ``start``."""
+    MaxIterations.parse(max_iterations)
     if neighbourhood is not None and (not isinstance(neighbourhood, int) or neighbourhood < 1):
         raise ValueError(f"neighbourhood must be None or an integer >= 1, got {neighbourhood!r}")
-    if isinstance(start, str) and start not in ("random", "greedy"):
-        raise ValueError(f"start must be 'random', 'greedy' or a placement, got {start!r}")
+    check_start(start)
 
 
 @register
@@ -230,7 +345,7 @@ class Metropolis(Solver):
     def __init__(self, temperature: float | None = None, acceptance: float = 0.02,
                  moves: int = 1_000_000, start: Any = None, neighbourhood: int | None = None,
                  polish: bool = True, max_iterations: int | None = None) -> None:
-        _check_common(max_iterations, neighbourhood, start)
+        check_chain_options(max_iterations, neighbourhood, start)
         if temperature is not None and not (np.isfinite(temperature) and temperature >= 0):
             raise ValueError(f"temperature must be None or a finite number >= 0, "
                              f"got {temperature!r}")
@@ -249,12 +364,13 @@ class Metropolis(Solver):
     def prepare(self) -> None:
         """Compile (or load) the numba kernels before the clock starts."""
         cov.warm_up()
+        warm_up_kernels()
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:
         start = self.start if self.start is not None else (
             "greedy" if problem.sense == "min" else "random")
-        placement = start_placement(problem, start, seed, 0, clock)
+        placement = initial_placement(problem, start, seed, 0, clock)
         chain = Chain(problem, placement, cov.new_rng(seed, 1), self.neighbourhood)
         trace: list = []
         if chain.found:
@@ -269,7 +385,7 @@ class Metropolis(Solver):
         if self.polish and finished:
             best, polish_moves, stopped = local_search(problem, best, clock, trace=trace)
             finished = stopped is None
-            trace = _monotone(trace, problem.sense)
+            trace = best_so_far(trace, problem.sense)
         info = {"temperature": temperature, "moves": chain.moves, "proposals": chain.proposals,
                 "accepted": chain.accepted, "polish_moves": polish_moves}
         return self.finish(problem, clock, best, status="feasible" if finished else "time_limit",

@@ -21,7 +21,8 @@ from typing import Any
 
 from camplan import interrupt
 
-__all__ = ["Clock", "Interrupt", "MaxIterations", "Progress", "TimeLimit", "Trace"]
+__all__ = ["Clock", "Interrupt", "MaxIterations", "Progress", "TimeLimit", "Trace",
+           "best_so_far"]
 
 #: ``progress(seconds, objective, bound)``; objective/bound None while unknown.
 Progress = Callable[[float, "float | None", "float | None"], None]
@@ -149,3 +150,17 @@ class Trace(list):
     def append(self, row: tuple) -> None:  # type: ignore[override]
         super().append(row)
         self.clock.report(row[1], row[2])
+
+
+def best_so_far(trace: list, sense: str) -> list:
+    """The best-so-far envelope of a trace (e.g. across restarts): rows without an objective
+    dropped, then only the rows that improve on every earlier one."""
+    result = []
+    best = None
+    for seconds, value, bound in trace:
+        if value is None:
+            continue
+        if best is None or (value < best if sense == "min" else value > best):
+            best = value
+            result.append((seconds, value, bound))
+    return result

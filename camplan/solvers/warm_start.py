@@ -2,7 +2,7 @@
 
 - `initial_placement` — the start of the local searches (swap, metropolis, annealing):
   "greedy" (`camplan.solvers.greedy.greedy_placement`), "random"
-  (`camplan.solvers._coverage.random_placement`, seeded) or given candidate indices / a mask.
+  (`camplan.solvers._packing.random_placement`, seeded) or given candidate indices / a mask.
 - `warm_start_placement` — the first incumbent of the exact solvers (bip, bip-cbc): a given
   placement, or the answer of a registered solver run first ("greedy" is the greedy solver,
   as everywhere else), with a share of the time left.
@@ -43,10 +43,11 @@ def initial_placement(problem: Problem, start: Any, seed: int, stream: int,
             from camplan.solvers.greedy import greedy_placement
 
             return greedy_placement(problem, clock=clock).chosen
-        from camplan.solvers import _coverage as cov
+        from camplan.solvers._coverage import CoverageModel
+        from camplan.solvers._packing import random_placement
 
-        model = cov.CoverageModel.of(problem)
-        return cov.random_placement(problem, model, np.random.default_rng([seed, stream]))
+        model = CoverageModel.of(problem)
+        return random_placement(problem, model, np.random.default_rng([seed, stream]))
     return np.flatnonzero(problem.mask(start)).astype(np.int64)
 
 
