@@ -30,8 +30,10 @@ def _fix_k1() -> Problem:
 
 def _fix_k2_groups() -> Problem:
     rng = np.random.default_rng(2)
+    # Location groups (11, 0), (1, 2), (3, 4)...: candidates 1 and 2 of the optimum without
+    # groups share one, so the groups change the optimum (test_instance_constraints_bind).
     return Problem.from_coverage(random_coverage(rng, 40, 12, 0.35), "fix", k=2, cameras=4,
-                                 groups=np.repeat(np.arange(6), 2),
+                                 groups=np.roll(np.repeat(np.arange(6), 2), 1),
                                  weights=rng.random(40) + 0.5)
 
 
@@ -177,11 +179,11 @@ def brute_force(problem: Problem) -> Optimum:
     return Optimum(float(values[best]), np.flatnonzero(masks[best]))
 
 
-def stereo_problem(**options) -> Problem:
+def stereo_problem(matrix=((1, 1, 1, 0), (0, 1, 1, 1)), **options) -> Problem:
     """Four cameras on the line y = 0 looking up; two targets at y = 2."""
     candidate_positions = np.array([[0.0, 0, 0], [0.5, 0, 0], [1.0, 0, 0], [4.0, 0, 0]])
     target_positions = np.array([[0.5, 2.0, 0], [4.0, 2.0, 0]])
-    matrix = np.array([[1, 1, 1, 0], [0, 1, 1, 1]], dtype=float)
+    matrix = np.array(matrix, dtype=float)
     stereo = options.pop("stereo", Stereo(baseline=(0.4, 1.2), max_angle=np.radians(40)))
     return Problem.from_coverage(matrix, options.pop("sense", "fix"), stereo=stereo,
                                  candidate_positions=candidate_positions,
@@ -192,19 +194,23 @@ def stereo_problem(**options) -> Problem:
 @functools.cache
 def family_instances() -> dict[str, Problem]:
     """One small instance per optional family (connectivity, tracking, stereo, localization,
-    partial coverage), FIX and MIN."""
+    partial coverage), FIX and MIN. The constraint of every family instance changes its
+    brute-force optimum (`CONSTRAINED`, checked by test_instance_constraints_bind), so a
+    solver that ignores it fails the conformance suite."""
     rng = np.random.default_rng(21)
     base = random_coverage(rng, 20, 7, 0.35)
     adjacency = sp.csr_matrix(np.diag(np.ones(6), 1))  # a path 0 - 1 - ... - 6
     return {
         "connectivity-fix": Problem.from_coverage(base, "fix", cameras=3, connectivity=adjacency),
         "connectivity-min": Problem.from_coverage(base, "min", connectivity=adjacency,
-                                                  coverage=0.5),
-        "tracking": Problem.from_coverage(base, "fix", k=1, cameras=3,
-                                          tracking=Tracking([[0, 1, 2, 3], [4, 5, 6]], 0.4, 20)),
+                                                  coverage=0.8),
+        "tracking": Problem.from_coverage(
+            base, "fix", k=1, cameras=3,
+            tracking=Tracking([[0, 1, 2, 3], [7, 8, 9, 10]], 0.2, 20)),
         "tracking-min": Problem.from_coverage(base, "min", coverage=0.3,
-                                              tracking=Tracking([[0, 1, 2]], 0.0, 20)),
-        "stereo": stereo_problem(),
+                                              tracking=Tracking([[3, 4, 5]], 0.0, 20)),
+        # Target 1 is seen only by cameras 2 and 3, too far apart for a stereo pair.
+        "stereo": stereo_problem(matrix=((1, 1, 1, 0), (0, 0, 1, 1))),
         "stereo-min": stereo_problem(sense="min", coverage=0.5),
         "localization": Problem.from_coverage(
             base, "fix", cameras=3, weights=rng.random(20),
@@ -212,3 +218,17 @@ def family_instances() -> dict[str, Problem]:
         "partial": Problem.from_coverage(base.multiply(rng.random(base.shape)).tocsr(), "fix",
                                          k=1, cameras=3),
     }
+
+
+#: instance name → the problem without the constraint its name is about (every one of these
+#: must change the brute-force optimum).
+CONSTRAINED = {
+    "fix-k2-groups": lambda p: p.replace(groups=sp.csr_matrix((0, p.n_candidates))),
+    "fix-budget-exactly-one": lambda p: p.replace(budget=None),
+    "connectivity-fix": lambda p: p.replace(connectivity=None),
+    "connectivity-min": lambda p: p.replace(connectivity=None),
+    "tracking": lambda p: p.replace(tracking=None),
+    "tracking-min": lambda p: p.replace(tracking=None),
+    "stereo": lambda p: p.replace(stereo=None),
+    "stereo-min": lambda p: p.replace(stereo=None),
+}

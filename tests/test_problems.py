@@ -11,8 +11,10 @@ import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from solver_instances import (
+    CONSTRAINED,
     INSTANCES,
     all_masks,
+    brute_force,
     family_instances,
     instance,
     random_coverage,
@@ -30,6 +32,7 @@ from camplan.problems import (
     formulate,
     partial_coverage,
 )
+from camplan.solvers._repair import _Growing, deficit_gains, objective_gains
 
 # 4 targets × 3 candidates: camera 0 sees targets 0, 1; camera 1 sees 1, 2; camera 2 sees 2, 3.
 SMALL = np.array([[1, 0, 0], [1, 1, 0], [0, 1, 1], [0, 0, 1]], dtype=float)
@@ -310,7 +313,23 @@ def test_collapsing_preserves_objective_and_feasibility(seed, density):
                                       problem.covered(placement))
 
 
-# ---------------------------------------------------------------- greedy helpers
+# ---------------------------------------------------------------- greedy helpers (of _repair)
+
+
+def addable(problem, placement):
+    growing = _Growing(problem)
+    for candidate in placement:
+        growing.add(int(candidate))
+    return growing.addable()
+
+
+def gains(problem, placement):
+    return objective_gains(problem, problem.mask(placement))
+
+
+def deficits(problem, placement, row_values=None):
+    values = None if row_values is None else np.asarray(row_values, float)
+    return deficit_gains(problem, problem.mask(placement), values)
 
 
 def test_gains_are_objective_differences():
@@ -318,23 +337,23 @@ def test_gains_are_objective_differences():
     problem = Problem.from_coverage(random_coverage(rng, 30, 8, 0.3), "fix", k=2,
                                     weights=rng.random(30), penalty=0.1)
     for placement in all_masks(8)[rng.choice(256, 12, replace=False)]:
-        gains = problem.gains(placement)
+        found = gains(problem, placement)
         for candidate in np.flatnonzero(~placement):
             added = placement.copy()
             added[candidate] = True
-            assert gains[candidate] == pytest.approx(
+            assert found[candidate] == pytest.approx(
                 problem.objective(added) - problem.objective(placement))
-        assert np.all(gains[placement] == 0)
+        assert np.all(found[placement] == 0)
 
 
 def test_deficit_gains_and_addable():
     problem = small(sense="min", k=2, groups=[[0, 1]], cameras=2)
-    np.testing.assert_array_equal(problem.deficit_gains([]), [2, 2, 2])
-    np.testing.assert_array_equal(problem.deficit_gains([2]), [2, 2, 0])
-    np.testing.assert_array_equal(problem.deficit_gains([2], row_values=[0, 0, 5, 0]), [0, 5, 0])
-    np.testing.assert_array_equal(problem.addable([0]), [False, False, True])
-    np.testing.assert_array_equal(problem.addable([0, 2]), [False, False, False])
-    assert problem.replace(sense="min", cameras=None).gains([1])[0] == 2
+    np.testing.assert_array_equal(deficits(problem, []), [2, 2, 2])
+    np.testing.assert_array_equal(deficits(problem, [2]), [2, 2, 0])
+    np.testing.assert_array_equal(deficits(problem, [2], [0, 0, 5, 0]), [0, 5, 0])
+    np.testing.assert_array_equal(addable(problem, [0]), [False, False, True])
+    np.testing.assert_array_equal(addable(problem, [0, 2]), [False, False, False])
+    assert gains(problem.replace(sense="min", cameras=None), [1])[0] == 2
 
 
 # ---------------------------------------------------------------- families
@@ -348,7 +367,7 @@ def test_connectivity_requires_one_component():
     assert (problem.connectivity.adjacency != problem.connectivity.adjacency.T).nnz == 0
     assert problem.is_feasible([0, 1, 2]) and problem.is_feasible([1]) and problem.is_feasible([])
     assert "not connected" in problem.is_feasible([0, 2]).reasons[0]
-    np.testing.assert_array_equal(problem.addable([0]), [False, True, False])
+    np.testing.assert_array_equal(addable(problem, [0]), [False, True, False])
     within = Connectivity.within(np.array([[0, 0, 0], [1, 0, 0], [5, 0, 0]]), radius=2.0)
     np.testing.assert_array_equal(within.adjacency.toarray(), [[0, 1, 0], [1, 0, 0], [0, 0, 0]])
     with pytest.raises(ValueError, match="connectivity"):
@@ -376,7 +395,7 @@ def test_stereo_pairs_need_baseline_and_vergence_angle():
     np.testing.assert_array_equal(pair_matrix.toarray(), [[1, 1, 1], [0, 0, 1]])
     assert problem.objective([0]) == 0 and problem.objective([0, 1]) == 1
     assert problem.objective([1, 2]) == 2
-    np.testing.assert_array_equal(problem.gains([1]), [1, 0, 2, 0])
+    np.testing.assert_array_equal(gains(problem, [1]), [1, 0, 2, 0])
     narrow = stereo_problem(stereo=Stereo(baseline=(0.4, 1.2), max_angle=np.radians(20)))
     np.testing.assert_array_equal(narrow.stereo_pairs[1].toarray()[0], [1, 0, 1])
     grouped = stereo_problem(groups=[[0, 1]])
@@ -461,3 +480,12 @@ def test_formulation_leaves_out_rows_that_cannot_matter():
     assert not formulation.integer[formulation.columns["x"]].any()  # k = 1, 0/1: implied
     assert formulate(problem.replace(k=2)).integer[formulate(problem.replace(k=2))
                                                    .columns["x"]].all()
+
+
+@pytest.mark.parametrize("name", sorted(CONSTRAINED))
+def test_instance_constraints_bind(name):
+    """Dropping an instance's constraint changes its optimum, so losing it cannot go unseen."""
+    problem = family_instances()[name] if name in family_instances() else instance(name)
+    with_it, without = brute_force(problem).value, brute_force(CONSTRAINED[name](problem)).value
+    assert with_it is not None and without is not None
+    assert with_it != pytest.approx(without)

@@ -230,3 +230,15 @@ def test_highs_prints_nothing_on_stdout():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True, timeout=120)
     assert done.stdout == ""
+
+
+def test_lp_rounding_bridges_connectivity_on_min():
+    # A path 0 - 1 - ... - 5 where only the two ends see anything: the rounding must add the
+    # blind cameras between them (it used to stop with status "error" and no placement).
+    adjacency = sp.csr_matrix(np.diag(np.ones(5), 1))
+    matrix = np.zeros((2, 6))
+    matrix[0, 0] = matrix[1, 5] = 1
+    problem = Problem.from_coverage(matrix, "min", connectivity=adjacency)
+    result = solvers.solve(problem, "lp")
+    assert result.status in ("feasible", "optimal"), result.message
+    np.testing.assert_array_equal(result.chosen, np.arange(6))

@@ -10,7 +10,9 @@ budget, location groups, exactly-one groups, forced out, and adjacency with conn
    score ≥ 1/2 — for FIX with a camera or budget limit, every candidate with a positive score,
    as long as the limit allows (sort by fractional value, take the top);
 4. repair: while the placement misses a requirement (MIN coverage, tracking paths), add the
-   candidate with the largest deficit reduction per unit cost (set-multicover greedy);
+   candidate with the largest deficit reduction per unit cost (set-multicover greedy; with
+   connectivity and no adjacent candidate helping, the first step of a shortest path towards
+   the nearest one that does);
    for FIX, then add the candidate with the largest objective gain while one improves it
    (or, with k ≥ 2 and free cameras, the one bringing the most views to short samples);
 5. MIN: drop chosen cameras, lowest score and highest cost first, while the placement stays
@@ -25,53 +27,97 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from camplan.problems import Problem
+from camplan.problems import COVERAGE_TOLERANCE, Problem
+from camplan.solvers._coverage import CoverageModel
+from camplan.solvers._packing import Packing
 
-__all__ = ["best_rounding", "round_and_repair"]
+__all__ = ["best_rounding", "deficit_gains", "objective_gains", "round_and_repair"]
 
 
-class _Packing:
-    """Incremental bookkeeping of the packing constraints while candidates are added one at a
-    time (O(groups of one candidate) per step instead of re-evaluating the whole placement)."""
+class _Growing:
+    """A placement grown one camera at a time: the packing rule of `_packing.Packing` (the one
+    the greedy uses), plus, with connectivity, adjacency to a chosen camera."""
 
     def __init__(self, problem: Problem) -> None:
         self.problem = problem
-        self.mask = np.zeros(problem.n_candidates, bool)
-        self.membership = sp.vstack([problem.groups, problem.exactly_one]).tocsc()
-        self.load = np.zeros(self.membership.shape[0])
-        self.cost = 0.0
+        self.packing = Packing(problem, CoverageModel.of(problem))
         self.neighbours = (None if problem.connectivity is None
                            else np.zeros(problem.n_candidates))
-        self.forbidden = np.zeros(problem.n_candidates, bool)
-        self.forbidden[problem.forced_out] = True
 
-    def groups_of(self, candidate: int) -> np.ndarray:
-        start, end = self.membership.indptr[candidate], self.membership.indptr[candidate + 1]
-        return self.membership.indices[start:end]
+    @property
+    def mask(self) -> np.ndarray:
+        return self.packing.chosen
 
     def can_add(self, candidate: int) -> bool:
-        problem = self.problem
-        if self.mask[candidate] or self.forbidden[candidate]:
-            return False
-        if problem.cameras is not None and self.mask.sum() >= problem.cameras:
-            return False
-        if problem.budget is not None and \
-                self.cost + problem.costs[candidate] > problem.budget + 1e-9:
-            return False
-        if np.any(self.load[self.groups_of(candidate)] >= 1):
-            return False
-        return self.neighbours is None or not self.mask.any() or self.neighbours[candidate] > 0
+        return self.packing.is_eligible(candidate) and (
+            self.neighbours is None or not self.packing.n_chosen or self.neighbours[candidate] > 0)
 
     def addable(self) -> np.ndarray:
         """(N,) boolean version of `can_add` (vectorized)."""
-        return self.problem.addable(self.mask)
+        allowed = self.packing.eligible_mask()
+        if self.neighbours is not None and self.packing.n_chosen:
+            allowed &= self.neighbours > 0
+        return allowed
 
     def add(self, candidate: int) -> None:
-        self.mask[candidate] = True
-        self.load[self.groups_of(candidate)] += 1
-        self.cost += self.problem.costs[candidate]
+        self.packing.add(candidate)
         if self.neighbours is not None:
             self.neighbours += self.problem.connectivity.adjacency[:, candidate].toarray().ravel()
+
+
+def objective_gains(problem: Problem, mask: np.ndarray) -> np.ndarray:
+    """(N,) improvement from adding each candidate alone to the placement (0 if chosen).
+
+    FIX: the exact objective change — the weight of the samples that reach k views, − σ,
+    plus the localization change. MIN: `deficit_gains` with ρ' = 1 when every sample must be
+    seen (coverage None) and ρ' = ρ otherwise: the set-multicover greedy score, to be
+    divided by cost.
+    """
+    if problem.sense == "min":
+        return deficit_gains(problem, mask, None if problem.coverage is None else problem.weights)
+    gain = _view_gains(problem, mask, problem.weights, complete_only=True) - problem.penalty
+    if problem.localization is not None:
+        gain = gain + problem.localization.weight * problem.localization.gains(mask)
+    gain[mask] = 0.0
+    return gain
+
+def deficit_gains(problem: Problem, mask: np.ndarray,
+                  row_values: np.ndarray | None = None) -> np.ndarray:
+    """(N,) Σ_j r_j min(a_ji, k − count_j)⁺: how much adding each candidate reduces the
+    (row-valued) shortfall of views. ``row_values`` r: (M,), default 1. With stereo the
+    views are the stereo pairs the candidate completes with chosen cameras."""
+    values = np.ones(problem.n_targets) if row_values is None else np.asarray(row_values, float)
+    gain = _view_gains(problem, mask, values, complete_only=False)
+    gain[mask] = 0.0
+    return gain
+
+def _view_gains(problem: Problem, mask: np.ndarray, row_values: np.ndarray,
+                complete_only: bool) -> np.ndarray:
+    """Σ over short samples of r_j · (1 if the new views reach k, when complete_only;
+    else min(new views, deficit)), for every candidate; vectorized over non-zeros."""
+    deficit = np.maximum(problem.k - problem.coverage_counts(mask), 0.0)
+    deficit[deficit < COVERAGE_TOLERANCE] = 0.0
+    short = np.flatnonzero((deficit > 0) & (row_values != 0))
+    if problem.stereo is None:
+        new_views = problem.matrix[short].tocoo()
+    else:
+        pairs, pair_matrix = problem.stereo_pairs
+        first, second = pairs[:, 0], pairs[:, 1]
+        # Adding i completes every pair whose other end is already chosen.
+        completes = np.where(mask[first] & ~mask[second], second,
+                             np.where(mask[second] & ~mask[first], first, -1))
+        useful = np.flatnonzero(completes >= 0)
+        to_candidate = sp.csr_matrix(
+            (np.ones(useful.size), (np.arange(useful.size), completes[useful])),
+            shape=(useful.size, problem.n_candidates))
+        new_views = (pair_matrix[short][:, useful] @ to_candidate).tocoo()
+    rows = short[new_views.row]
+    if complete_only:
+        value = np.where(new_views.data >= deficit[rows] - COVERAGE_TOLERANCE,
+                         row_values[rows], 0.0)
+    else:
+        value = row_values[rows] * np.minimum(new_views.data, deficit[rows])
+    return np.bincount(new_views.col, weights=value, minlength=problem.n_candidates)
 
 
 def _requirement_rows(problem: Problem, mask: np.ndarray) -> np.ndarray | None:
@@ -105,7 +151,7 @@ def round_and_repair(problem: Problem, scores: np.ndarray | None = None,
     n = problem.n_candidates
     scores = np.zeros(n) if scores is None else np.clip(np.asarray(scores, float), 0.0, 1.0)
     order = np.argsort(-scores, kind="stable")
-    packing = _Packing(problem)
+    packing = _Growing(problem)
     for candidate in problem.forced_in:
         packing.add(int(candidate))
 
@@ -141,18 +187,23 @@ def round_and_repair(problem: Problem, scores: np.ndarray | None = None,
     # 4. greedy repair of requirements, then (FIX) greedy improvement.
     while (rows := _requirement_rows(problem, packing.mask)) is not None:
         addable = packing.addable()
-        gain = problem.deficit_gains(packing.mask, rows) * addable
+        useful = deficit_gains(problem, packing.mask, rows)
+        gain = useful * addable
         if problem.stereo is not None and not np.any(gain > 0):
             gain = _stereo_potential(problem, packing.mask, rows) * addable
         if not np.any(gain > 1e-12):
-            break
+            step = _bridge(packing, useful > 1e-12)
+            if step is None:
+                break
+            packing.add(step)
+            continue
         per_cost = np.where(problem.costs > 0, gain / np.maximum(problem.costs, 1e-300), np.inf)
         per_cost[gain <= 1e-12] = -np.inf
         packing.add(int(np.argmax(per_cost)))
     if problem.sense == "fix":
         _greedy_fill(problem, packing)
 
-    mask = packing.mask
+    mask = packing.mask.copy()
     # 5. MIN: prune redundant cameras, lowest score first, then highest cost.
     if problem.sense == "min" and problem.is_feasible(mask):
         forced = np.zeros(n, bool)
@@ -165,7 +216,32 @@ def round_and_repair(problem: Problem, scores: np.ndarray | None = None,
     return np.flatnonzero(mask)
 
 
-def _greedy_fill(problem: Problem, packing: _Packing) -> None:
+def _bridge(packing: _Growing, useful: np.ndarray) -> int | None:
+    """With connectivity, when no addable candidate helps: the first candidate on a shortest
+    path (over the adjacency, through candidates the packing allows) from the chosen cameras
+    to the nearest useful candidate, or None when no useful candidate can be reached."""
+    if packing.neighbours is None or not packing.packing.n_chosen:
+        return None
+    adjacency = packing.problem.connectivity.adjacency.tocsr()
+    passable = packing.packing.eligible_mask()
+    first_step = {int(c): int(c) for c in np.flatnonzero(packing.addable())}
+    frontier = list(first_step)
+    while frontier:
+        for node in frontier:
+            if useful[node]:
+                return first_step[node]
+        following = []
+        for node in frontier:
+            for other in adjacency.indices[adjacency.indptr[node]:adjacency.indptr[node + 1]]:
+                other = int(other)
+                if other not in first_step and passable[other]:
+                    first_step[other] = first_step[node]
+                    following.append(other)
+        frontier = following
+    return None
+
+
+def _greedy_fill(problem: Problem, packing: _Growing) -> None:
     """FIX: add the candidate with the best objective gain while one is positive. With k ≥ 2
     a single camera rarely completes a sample, so when no gain is positive and extra cameras
     cost nothing (σ = 0, no localization term), the candidate bringing the most weighted
@@ -175,8 +251,8 @@ def _greedy_fill(problem: Problem, packing: _Packing) -> None:
         addable = packing.addable()
         if not addable.any():
             return
-        gain = problem.gains(packing.mask)
-        progress = problem.deficit_gains(packing.mask, problem.weights)
+        gain = objective_gains(problem, packing.mask)
+        progress = deficit_gains(problem, packing.mask, problem.weights)
         scale = max(float(progress.max(initial=0.0)), 1.0)
         # Gain first; progress towards k views only breaks ties.
         score = np.where(addable, gain + 1e-6 * progress / scale, -np.inf)
