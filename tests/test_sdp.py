@@ -111,6 +111,10 @@ def test_sdp_is_strictly_tighter_than_lp_where_the_lp_is_weak(name):
 
 
 def test_table_4_2_style_instance_sdp_closes_the_lp_gap():
+    """On a trimmed instance of the size of one row of Table 4.2 (56 variables, the trim of
+    benchmarks/table_4_2.py), the SDP bound is far tighter than the LP's and its rounding
+    finds the optimum. The LP value 11.5 is this trim's, pinned as a regression value; the
+    trim is camplan's choice, not the dissertation's instance."""
     problem = table_4_2_small()
     assert problem.n_candidates + problem.n_targets == 56
     lp_value = bound(problem, "lp", tighten=False)
@@ -118,7 +122,7 @@ def test_table_4_2_style_instance_sdp_closes_the_lp_gap():
     optimal = solve(problem, "bip", gap=0)
     assert optimal.status == "optimal"
     sdp_value = result.info["safe_bound"]
-    assert lp_value == pytest.approx(11.5, abs=1e-6)  # as in the dissertation's Table 4.2
+    assert lp_value == pytest.approx(11.5, abs=1e-6)  # this trim's LP value (regression)
     assert optimal.objective <= sdp_value + 1e-7 < lp_value - 1
     assert result.bound == math.floor(sdp_value + 1e-6)  # integer objective: lattice bound
     assert problem.is_feasible(result.chosen)
