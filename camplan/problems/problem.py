@@ -12,8 +12,9 @@ matrix with a_ji = v_ij ∈ [0, 1] (1 = visible; fractional = partial coverage).
   (a fixed pan-tilt mount choosing its pose, eq. 3.22), forced-in and forced-out candidates, and
   the optional families of `camplan.problems.families`.
 
-The module never imports the geometry half of camplan: `Problem.from_visibility` duck-types the
-visibility matrix.
+This module holds the problem, its validation and its evaluation (objective, feasibility);
+building one from a visibility matrix is `from_visibility`, reachability `reachability`, exact
+row and candidate reductions `reductions`. None imports the geometry half of camplan.
 """
 
 from __future__ import annotations
@@ -28,14 +29,17 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from camplan.problems.families import (
-    Connectivity,
-    Localization,
-    Stereo,
-    Tracking,
-    _index_sets_to_matrix,
-    partial_coverage,
+from camplan.problems._checks import (
+    Feasibility,
+    UnreachableSamplesError,
+    as_csr,
+    few,
+    group_matrix,
+    index_array,
+    optional_array,
+    readonly,
 )
+from camplan.problems.families import Connectivity, Localization, Stereo, Tracking
 
 __all__ = ["Feasibility", "Problem", "UnreachableSamplesError"]
 
@@ -47,131 +51,9 @@ COVERAGE_TOLERANCE = 1e-6
 #: one budget slack; the search kernels use half of it, `camplan.solvers._packing`).
 BUDGET_TOLERANCE = 1e-9
 
-_SENSES = {"min": "min", "min_cam": "min", "fix": "fix", "fix_cam": "fix"}
+SENSES = {"min": "min", "min_cam": "min", "fix": "fix", "fix_cam": "fix"}
 
 Placement = Any  # candidate indices, an (N,) boolean mask, or anything with a `.chosen` array
-
-
-class UnreachableSamplesError(ValueError):
-    """A MIN problem asks for samples that no choice of candidates can see k times.
-
-    Attributes: ``indices`` (rows of the problem), ``target_ids`` (indices in the original
-    sample set), ``positions`` ((n, 3) metres, or None when the problem has no positions).
-    """
-
-    def __init__(self, message: str, indices: np.ndarray, target_ids: np.ndarray,
-                 positions: np.ndarray | None) -> None:
-        super().__init__(message)
-        self.indices = indices
-        self.target_ids = target_ids
-        self.positions = positions
-
-
-@dataclass(frozen=True)
-class Feasibility:
-    """Result of `Problem.is_feasible`: truthy when feasible; ``reasons`` says what is violated.
-
-    Unpacks as a pair: ``ok, reasons = problem.is_feasible(placement)``.
-    """
-
-    feasible: bool
-    reasons: tuple[str, ...] = ()
-
-    def __bool__(self) -> bool:
-        return self.feasible
-
-    def __iter__(self):
-        return iter((self.feasible, self.reasons))
-
-    def __str__(self) -> str:
-        return "feasible" if self.feasible else "infeasible: " + "; ".join(self.reasons)
-
-
-def _readonly(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False
-    return array
-
-
-def _as_csr(matrix: Any) -> sp.csr_matrix:
-    """Canonical CSR float64 copy: sorted indices, no explicit zeros, no duplicates."""
-    if sp.issparse(matrix):
-        result = sp.csr_matrix(matrix, dtype=np.float64, copy=True)
-    else:
-        dense = np.asarray(matrix, dtype=np.float64)
-        if dense.ndim != 2:
-            raise ValueError(
-                f"coverage matrix must be 2-D (targets × candidates), got {dense.ndim}-D"
-            )
-        result = sp.csr_matrix(dense)
-    result.sum_duplicates()
-    result.eliminate_zeros()
-    result.sort_indices()
-    return result
-
-
-def _group_matrix(
-    groups: Any, n_candidates: int, what: str, drop_singletons: bool
-) -> sp.csr_matrix:
-    """(G, N) 0/1 membership matrix from labels, index sets or a sparse matrix.
-
-    Accepted forms: None; an (N,) integer label array (negative = in no group); a sequence of
-    candidate-index arrays; a (G, N) sparse 0/1 matrix.
-    """
-    if groups is None:
-        return sp.csr_matrix((0, n_candidates))
-    if sp.issparse(groups):
-        matrix = sp.csr_matrix(groups != 0, dtype=np.float64)
-        if matrix.shape[1] != n_candidates:
-            raise ValueError(
-                f"{what}: matrix has {matrix.shape[1]} columns, expected {n_candidates}"
-            )
-    else:
-        try:
-            labels = np.asarray(groups)
-        except ValueError:  # ragged sequence of index sets
-            labels = None
-        if labels is not None and labels.ndim == 1 and labels.dtype.kind in "iu" \
-                and labels.size == n_candidates and labels.dtype != object:
-            grouped = np.flatnonzero(labels >= 0)
-            _, row = np.unique(labels[grouped], return_inverse=True)
-            matrix = sp.csr_matrix(
-                (np.ones(grouped.size), (row, grouped)),
-                shape=(int(row.max()) + 1 if row.size else 0, n_candidates),
-            )
-        else:
-            matrix = _index_sets_to_matrix(list(groups), n_candidates, what)
-    matrix.sum_duplicates()
-    matrix.data[:] = 1.0
-    sizes = np.diff(matrix.indptr)
-    keep = sizes >= (2 if drop_singletons else 1)
-    if not drop_singletons and np.any(sizes == 0):
-        raise ValueError(f"{what}: an exactly-one group without candidates can never be satisfied")
-    return matrix[keep] if not keep.all() else matrix
-
-
-def _optional_array(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray | None:
-    if value is None:
-        return None
-    array = np.array(value, dtype=np.float64)
-    if array.shape != shape:
-        raise ValueError(f"{what} must have shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{what} must be finite")
-    return _readonly(array)
-
-
-def _index_array(value: Any, n: int, what: str) -> np.ndarray:
-    if value is None:
-        return _readonly(np.zeros(0, np.int64))
-    array = np.asarray(value)
-    if array.dtype == bool:
-        if array.shape != (n,):
-            raise ValueError(f"{what}: a boolean mask must have shape ({n},), got {array.shape}")
-        array = np.flatnonzero(array)
-    array = np.unique(array.astype(np.int64).ravel())
-    if array.size and (array[0] < 0 or array[-1] >= n):
-        raise ValueError(f"{what}: candidate indices must lie in [0, {n})")
-    return _readonly(array)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -229,7 +111,7 @@ class Problem:
 
     def __post_init__(self) -> None:
         put = functools.partial(object.__setattr__, self)
-        matrix = _as_csr(self.matrix)
+        matrix = as_csr(self.matrix)
         n_targets, n_candidates = matrix.shape
         if matrix.nnz and not np.all(np.isfinite(matrix.data)):
             raise ValueError("coverage matrix must be finite")
@@ -244,7 +126,7 @@ class Problem:
             array.flags.writeable = False
         put("matrix", matrix)
 
-        sense = _SENSES.get(str(self.sense).lower())
+        sense = SENSES.get(str(self.sense).lower())
         if sense is None:
             raise ValueError(f"sense must be 'min' or 'fix', got {self.sense!r}")
         put("sense", sense)
@@ -259,14 +141,14 @@ class Problem:
                              f"got shape {weights.shape}")
         if not np.all(np.isfinite(weights)) or np.any(weights < 0):
             raise ValueError("weights must be finite and >= 0")
-        put("weights", _readonly(weights))
+        put("weights", readonly(weights))
         costs = np.ones(n_candidates) if self.costs is None else np.array(self.costs, float)
         if costs.shape != (n_candidates,):
             raise ValueError(f"costs must have one value per candidate ({n_candidates}), "
                              f"got shape {costs.shape}")
         if not np.all(np.isfinite(costs)) or np.any(costs < 0):
             raise ValueError("costs must be finite and >= 0")
-        put("costs", _readonly(costs))
+        put("costs", readonly(costs))
 
         if self.cameras is not None:
             if isinstance(self.cameras, bool) or not isinstance(self.cameras, int | np.integer) \
@@ -289,25 +171,25 @@ class Problem:
             raise ValueError("penalty (σ, eq. 3.16) applies to FIX problems")
         put("penalty", float(self.penalty))
 
-        put("groups", _group_matrix(self.groups, n_candidates, "groups", drop_singletons=True))
-        put("exactly_one", _group_matrix(self.exactly_one, n_candidates, "exactly_one",
+        put("groups", group_matrix(self.groups, n_candidates, "groups", drop_singletons=True))
+        put("exactly_one", group_matrix(self.exactly_one, n_candidates, "exactly_one",
                                          drop_singletons=False))
-        forced_in = _index_array(self.forced_in, n_candidates, "forced_in")
-        forced_out = _index_array(self.forced_out, n_candidates, "forced_out")
+        forced_in = index_array(self.forced_in, n_candidates, "forced_in")
+        forced_out = index_array(self.forced_out, n_candidates, "forced_out")
         put("forced_in", forced_in)
         put("forced_out", forced_out)
 
         put("target_positions",
-            _optional_array(self.target_positions, (n_targets, 3), "target_positions"))
+            optional_array(self.target_positions, (n_targets, 3), "target_positions"))
         put("candidate_positions",
-            _optional_array(self.candidate_positions, (n_candidates, 3), "candidate_positions"))
+            optional_array(self.candidate_positions, (n_candidates, 3), "candidate_positions"))
         put("candidate_yaws",
-            _optional_array(self.candidate_yaws, (n_candidates,), "candidate_yaws"))
+            optional_array(self.candidate_yaws, (n_candidates,), "candidate_yaws"))
         target_ids = (np.arange(n_targets) if self.target_ids is None
                       else np.array(self.target_ids, dtype=np.int64))
         if target_ids.shape != (n_targets,):
             raise ValueError(f"target_ids must have shape ({n_targets},)")
-        put("target_ids", _readonly(target_ids))
+        put("target_ids", readonly(target_ids))
 
         connectivity = self.connectivity
         if connectivity is not None and not isinstance(connectivity, Connectivity):
@@ -391,73 +273,12 @@ class Problem:
         )
 
     @classmethod
-    def from_visibility(
-        cls,
-        visibility: Any,
-        requirement: Any = None,
-        *,
-        sense: str | None = None,
-        k: int | None = None,
-        cameras: int | None = None,
-        budget: float | None = None,
-        coverage: float | None = None,
-        min_density: float | None = None,
-        partial: tuple[float, float] | None = None,
-        **options: Any,
-    ) -> Problem:
-        """A problem from a `VisibilityMatrix` (duck-typed) and a study requirement.
+    def from_visibility(cls, visibility: Any, requirement: Any = None, **options: Any) -> Problem:
+        """A problem from a `VisibilityMatrix` (duck-typed) and a study requirement; see
+        `camplan.problems.from_visibility.problem_from_visibility` for the rules."""
+        from camplan.problems.from_visibility import problem_from_visibility
 
-        ``visibility.matrix`` (M, N) holds pixel densities (px/m, nonzero ⇔ visible);
-        candidates' ``location`` become location groups, their ``cost`` the costs, targets'
-        ``weight`` the weights; positions and yaws are kept for stereo pairs and messages.
-        Keyword arguments override the requirement (``k``, ``cameras`` = m, ``coverage`` = p,
-        ``budget``). Without an explicit ``sense`` a requirement with ``cameras`` or only a
-        ``budget`` gives FIX, otherwise MIN; MIN ignores the requirement's ``cameras`` and
-        ``budget`` (they are FIX goals) and FIX its ``coverage``. ``min_density`` raises the
-        visibility bar; ``partial`` = (t1, t2) px/m gives fractional visibility
-        (`partial_coverage`).
-        ``options`` go to the constructor (penalty, exactly_one, forced_in, families...).
-        """
-        def pick(explicit: Any, attribute: str) -> Any:
-            if explicit is not None:
-                return explicit
-            return getattr(requirement, attribute, None) if requirement is not None else None
-
-        k = pick(k, "k")
-        if k is None:
-            k = 1  # an explicit k (even a bad one, e.g. 0) is left for __post_init__ to check
-        if sense is None:
-            goal_cameras, goal_budget = pick(cameras, "cameras"), pick(budget, "budget")
-            goal_coverage = pick(coverage, "coverage")
-            sense = "fix" if goal_cameras is not None or (
-                goal_budget is not None and goal_coverage is None) else "min"
-        sense = _SENSES.get(str(sense).lower(), sense)
-        if sense == "min":
-            # The requirement's m or budget is the FIX goal; MIN minimizes the cameras and
-            # takes those limits only when they are passed explicitly.
-            coverage = pick(coverage, "coverage")
-        else:
-            cameras, budget = pick(cameras, "cameras"), pick(budget, "budget")
-        densities = sp.csr_matrix(visibility.matrix, dtype=np.float64)
-        if min_density is not None:
-            densities = densities.multiply(densities >= min_density).tocsr()
-        if partial is not None:
-            matrix = partial_coverage(densities, *partial)
-        else:
-            matrix = (densities != 0).astype(np.float64)
-        candidates, targets = visibility.candidates, visibility.targets
-        if sense == "min":
-            options.setdefault("coverage", coverage)
-        return cls(
-            matrix=matrix, sense=sense, k=k, cameras=cameras, budget=budget,
-            weights=getattr(targets, "weight", None),
-            costs=getattr(candidates, "cost", None),
-            groups=options.pop("groups", getattr(candidates, "location", None)),
-            target_positions=getattr(targets, "position", None),
-            candidate_positions=getattr(candidates, "position", None),
-            candidate_yaws=getattr(candidates, "yaw", None),
-            **options,
-        )
+        return problem_from_visibility(visibility, requirement, **options)
 
     def replace(self, **changes: Any) -> Problem:
         """A copy with some fields changed (validated again): ``problem.replace(cameras=9)``."""
@@ -588,10 +409,10 @@ class Problem:
         chosen = mask.astype(np.float64)
         missing = np.setdiff1d(self.forced_in, np.flatnonzero(mask))
         if missing.size:
-            reasons.append(f"forced-in candidates {_few(missing)} are not chosen")
+            reasons.append(f"forced-in candidates {few(missing)} are not chosen")
         present = np.intersect1d(self.forced_out, np.flatnonzero(mask))
         if present.size:
-            reasons.append(f"forced-out candidates {_few(present)} are chosen")
+            reasons.append(f"forced-out candidates {few(present)} are chosen")
         if self.cameras is not None and mask.sum() > self.cameras:
             reasons.append(f"{int(mask.sum())} cameras chosen, at most {self.cameras} allowed")
         if self.budget is not None and self.costs @ chosen > self.budget + BUDGET_TOLERANCE:
@@ -599,18 +420,18 @@ class Problem:
         over = np.flatnonzero(self.groups @ chosen > 1)
         if over.size:
             reasons.append(f"{over.size} location groups hold more than one camera "
-                           f"(groups {_few(over)})")
+                           f"(groups {few(over)})")
         wrong = np.flatnonzero(self.exactly_one @ chosen != 1)
         if wrong.size:
             reasons.append(f"{wrong.size} exactly-one groups do not hold exactly one camera "
-                           f"(groups {_few(wrong)})")
+                           f"(groups {few(wrong)})")
         covered = self.covered(mask)
         if self.sense == "min":
             if self.coverage is None:
                 short = np.flatnonzero(~covered)
                 if short.size:
                     reasons.append(f"{short.size} target samples are seen fewer than {self.k} "
-                                   f"times (rows {_few(short)})")
+                                   f"times (rows {few(short)})")
             else:
                 total = self.weights.sum()
                 fraction = self.weights @ covered / total if total else 1.0
@@ -621,93 +442,29 @@ class Problem:
             broken = self.tracking.violated(covered)
             if broken.size:
                 reasons.append(f"{broken.size} tracking paths miss more than their tolerance "
-                               f"(paths {_few(broken)})")
+                               f"(paths {few(broken)})")
         if self.connectivity is not None and not self.connectivity.is_connected(mask):
             reasons.append("the chosen cameras are not connected in the adjacency graph")
         return Feasibility(not reasons, tuple(reasons))
 
-    # ------------------------------------------------------------------ helpers for heuristics
-
     # ------------------------------------------------------------------ reachability
 
     def max_coverage(self) -> np.ndarray:
-        """(M,) an upper bound on how often each sample can be seen by any feasible placement.
+        """(M,) an upper bound on how often each sample can be seen (`reachability`)."""
+        from camplan.problems.reachability import max_coverage
 
-        Each location or exactly-one group contributes at most its best entry in the row
-        (a candidate in several groups counts in the first); forced-out candidates count zero.
-        With stereo, the number of allowed pairs seeing the sample.
-        """
-        if self.stereo is not None:
-            return np.asarray(self.stereo_pairs[1].sum(axis=1)).ravel()
-        allowed = np.ones(self.n_candidates, bool)
-        allowed[self.forced_out] = False
-        if not (self.groups.shape[0] or self.exactly_one.shape[0]):
-            return self.matrix @ allowed.astype(np.float64)
-        membership = sp.vstack([self.groups, self.exactly_one]).tocsc()
-        label = np.full(self.n_candidates, -1, np.int64)
-        if membership.shape[0]:
-            has_group = np.diff(membership.indptr) > 0
-            first_group = membership.indices[membership.indptr[:-1][has_group]]
-            label[has_group] = first_group
-        if not self.features & {"fractional"}:
-            # 0/1 entries: a group's best entry is min(1, its row sum) — two sparse products.
-            grouped = (label >= 0) & allowed
-            assignment = sp.csr_matrix(
-                (np.ones(int(grouped.sum())), (np.flatnonzero(grouped), label[grouped])),
-                shape=(self.n_candidates, membership.shape[0]))
-            per_group = (self.matrix @ assignment).tocsr()
-            np.minimum(per_group.data, 1.0, out=per_group.data)
-            alone = ((label < 0) & allowed).astype(np.float64)
-            return np.asarray(per_group.sum(axis=1)).ravel() + self.matrix @ alone
-        # Ungrouped candidates get a label of their own.
-        alone = label < 0
-        label[alone] = membership.shape[0] + np.flatnonzero(alone)
-        coo = self.matrix[:, allowed].tocoo()
-        columns = np.flatnonzero(allowed)[coo.col]
-        n_labels = membership.shape[0] + self.n_candidates
-        keys = coo.row.astype(np.int64) * n_labels + label[columns]
-        order = np.argsort(keys, kind="stable")
-        keys, values = keys[order], coo.data[order]
-        starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]]) if keys.size else keys
-        best = np.maximum.reduceat(values, starts) if keys.size else values
-        return np.bincount(keys[starts] // n_labels, weights=best, minlength=self.n_targets)
+        return max_coverage(self)
 
     def unreachable(self) -> np.ndarray:
         """Rows that no feasible placement can see k times (sorted indices)."""
         return np.flatnonzero(self.max_coverage() < self.k - COVERAGE_TOLERANCE)
 
     def check_reachable(self) -> None:
-        """Raise `UnreachableSamplesError` when a MIN problem asks the impossible.
+        """Raise `UnreachableSamplesError` when a MIN problem asks the impossible
+        (`reachability.check_reachable`)."""
+        from camplan.problems.reachability import check_reachable
 
-        Every sample must be reachable (coverage None), or the reachable weight must reach
-        p Σ ρ. The message names the samples and `Problem.drop_unreachable`.
-        """
-        if self.sense != "min":
-            return
-        rows = self.unreachable()
-        if not rows.size:
-            return
-        where = ""
-        positions = None if self.target_positions is None else self.target_positions[rows]
-        if positions is not None:
-            shown = "; ".join(f"({x:.2f}, {y:.2f}, {z:.2f})" for x, y, z in positions[:5])
-            where = f" at {shown}{' …' if rows.size > 5 else ''}"
-        if self.coverage is None:
-            message = (f"MIN problem is infeasible: {rows.size} of {self.n_targets} target samples "
-                       f"cannot be seen {self.k} times by any choice of candidates (sample ids "
-                       f"{_few(self.target_ids[rows])}{where}). Call problem.drop_unreachable() to "
-                       f"drop them explicitly, or add candidates that see them.")
-        else:
-            total = self.weights.sum()
-            reachable = (total - self.weights[rows].sum()) / total if total else 1.0
-            if reachable >= self.coverage - 1e-9:
-                return
-            message = (f"MIN problem is infeasible: even all candidates cover at most "
-                       f"{reachable:.4%} of the sample weight, below p = {self.coverage:.4%}; "
-                       f"{rows.size} samples are unreachable (sample ids "
-                       f"{_few(self.target_ids[rows])}{where}). Call problem.drop_unreachable() "
-                       f"to drop them explicitly.")
-        raise UnreachableSamplesError(message, rows, self.target_ids[rows], positions)
+        check_reachable(self)
 
     def drop_unreachable(self) -> Problem:
         """A new problem without the samples no placement can see k times (see `unreachable`)."""
@@ -726,63 +483,9 @@ class Problem:
             target_ids=self.target_ids[rows],
         )
 
-    # ------------------------------------------------------------------ collapsing
-
     def collapsed(self) -> tuple[Problem, np.ndarray]:
-        """Merge identical target rows into one row carrying the summed weight.
+        """Identical target rows merged (exact; `reductions.collapse_rows`): (reduced problem,
+        inverse (M,) the reduced row of every original row)."""
+        from camplan.problems.reductions import collapse_rows
 
-        Returns (reduced problem, inverse) with inverse (M,) the reduced row of every original
-        row. Exact: identical rows are seen by the same placements, so every objective, bound
-        and constraint is unchanged (tracking paths count the merged samples). Identical rows
-        are found by hashing every row with two random projections, then verified exactly.
-        """
-        key = self.counting_matrix
-        representatives, inverse = _identical_rows(key)
-        if representatives.size == self.n_targets:
-            return self, np.arange(self.n_targets)
-        weights = np.bincount(inverse, weights=self.weights, minlength=representatives.size)
-        reduced = self.replace(
-            matrix=self.matrix[representatives],
-            weights=weights,
-            tracking=None if self.tracking is None
-            else self.tracking.merge_rows(inverse, representatives.size),
-            target_positions=None if self.target_positions is None
-            else self.target_positions[representatives],
-            target_ids=self.target_ids[representatives],
-        )
-        if self.stereo is not None:
-            # Pair coverage depends on each row alone, so the reduced rows are a row subset.
-            pairs, pair_matrix = self.stereo_pairs
-            reduced.__dict__["stereo_pairs"] = (pairs, pair_matrix[representatives])
-        return reduced, inverse
-
-
-def _identical_rows(matrix: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray]:
-    """(first row of every distinct row, sorted; inverse (M,) into that list)."""
-    n_rows, n_columns = matrix.shape
-    if n_rows == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    # Two random projections + the row length identify a row; canonical CSR (sorted indices)
-    # makes the floating-point sums of equal rows bitwise equal.
-    rng = np.random.default_rng(20080917)
-    projections = rng.random((n_columns, 2)) + 0.5
-    signature = np.column_stack([np.diff(matrix.indptr), matrix @ projections])
-    _, first, inverse = np.unique(signature, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    representatives, inverse = first[order], rank[inverse]
-    if (matrix != matrix[representatives[inverse]]).nnz:
-        # A hash collision (never seen in practice): fall back to exact row bytes.
-        keys = [matrix.indices[a:b].tobytes() + matrix.data[a:b].tobytes()
-                for a, b in zip(matrix.indptr[:-1], matrix.indptr[1:], strict=True)]
-        seen: dict[bytes, int] = {}
-        inverse = np.array([seen.setdefault(key, len(seen)) for key in keys])
-        representatives = np.unique(inverse, return_index=True)[1]
-    return representatives.astype(np.int64), inverse.astype(np.int64)
-
-
-def _few(indices: np.ndarray, limit: int = 8) -> str:
-    shown = ", ".join(str(int(i)) for i in indices[:limit])
-    return shown + (f", … ({len(indices)} in all)" if len(indices) > limit else "")
+        return collapse_rows(self)

@@ -1,4 +1,5 @@
-"""Exact problem reductions applied before a model is built.
+"""Exact problem reductions applied before a model is built: identical target rows merged
+(`collapse_rows`) and dominated candidates forced out (`without_dominated`).
 
 `dominated_candidates` finds candidates that some optimal placement never needs: candidate i
 is dominated by candidate d when
@@ -23,12 +24,14 @@ exactly-one groups, connectivity, stereo pairs and localization — switch the r
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from camplan.problems.problem import Problem
 
 __all__ = [
     "BLIND",
     "REDUCIBLE_FEATURES",
+    "collapse_rows",
     "dominated_candidates",
     "dominators",
     "lift",
@@ -135,3 +138,58 @@ def lift(placement: np.ndarray, dominator: np.ndarray) -> np.ndarray:
     swapped = dominator[placement]
     kept = np.where(swapped == -1, placement, swapped)
     return np.unique(kept[kept >= 0])
+
+
+def collapse_rows(problem: Problem) -> tuple[Problem, np.ndarray]:
+    """Merge identical target rows into one row carrying the summed weight.
+
+    Returns (reduced problem, inverse) with inverse (M,) the reduced row of every original
+    row. Exact: identical rows are seen by the same placements, so every objective, bound
+    and constraint is unchanged (tracking paths count the merged samples). Identical rows
+    are found by hashing every row with two random projections, then verified exactly.
+    """
+    key = problem.counting_matrix
+    representatives, inverse = _identical_rows(key)
+    if representatives.size == problem.n_targets:
+        return problem, np.arange(problem.n_targets)
+    weights = np.bincount(inverse, weights=problem.weights, minlength=representatives.size)
+    reduced = problem.replace(
+        matrix=problem.matrix[representatives],
+        weights=weights,
+        tracking=None if problem.tracking is None
+        else problem.tracking.merge_rows(inverse, representatives.size),
+        target_positions=None if problem.target_positions is None
+        else problem.target_positions[representatives],
+        target_ids=problem.target_ids[representatives],
+    )
+    if problem.stereo is not None:
+        # Pair coverage depends on each row alone, so the reduced rows are a row subset.
+        pairs, pair_matrix = problem.stereo_pairs
+        reduced.__dict__["stereo_pairs"] = (pairs, pair_matrix[representatives])
+    return reduced, inverse
+
+
+def _identical_rows(matrix: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray]:
+    """(first row of every distinct row, sorted; inverse (M,) into that list)."""
+    n_rows, n_columns = matrix.shape
+    if n_rows == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    # Two random projections + the row length identify a row; canonical CSR (sorted indices)
+    # makes the floating-point sums of equal rows bitwise equal.
+    rng = np.random.default_rng(20080917)
+    projections = rng.random((n_columns, 2)) + 0.5
+    signature = np.column_stack([np.diff(matrix.indptr), matrix @ projections])
+    _, first, inverse = np.unique(signature, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    representatives, inverse = first[order], rank[inverse]
+    if (matrix != matrix[representatives[inverse]]).nnz:
+        # A hash collision (never seen in practice): fall back to exact row bytes.
+        keys = [matrix.indices[a:b].tobytes() + matrix.data[a:b].tobytes()
+                for a, b in zip(matrix.indptr[:-1], matrix.indptr[1:], strict=True)]
+        seen: dict[bytes, int] = {}
+        inverse = np.array([seen.setdefault(key, len(seen)) for key in keys])
+        representatives = np.unique(inverse, return_index=True)[1]
+    return representatives.astype(np.int64), inverse.astype(np.int64)
