@@ -23,7 +23,13 @@ from camplan.problems import Problem
 from camplan.solvers import UnsupportedProblemError, solve
 from camplan.solvers import sdp as sdp_module
 from camplan.solvers.bounds import attach_bound, bound
-from camplan.solvers.sdp import SdpTooLargeError, lift, lifted_size, safe_bound, solve_lifted
+from camplan.solvers.sdp import (
+    SdpTooLargeError,
+    lifted_model,
+    lifted_size,
+    safe_bound,
+    solve_lifted,
+)
 
 pytest.importorskip("cvxpy")
 pytest.importorskip("scs")
@@ -226,7 +232,7 @@ def test_connectivity_is_declared_unsupported():
 def test_safe_bound_is_valid_for_inaccurate_and_arbitrary_multipliers():
     problem = instance("fix-penalty-k2-forced")
     best = optimum("fix-penalty-k2-forced")
-    model = lift(problem)
+    model = lifted_model(problem)
     rough = solve_lifted(model, "scs", max_iters=30)  # far from converged
     assert rough.bound >= best - 1e-7
     assert rough.psd_correction < 0
@@ -239,7 +245,7 @@ def test_safe_bound_is_valid_for_inaccurate_and_arbitrary_multipliers():
 
 def test_safe_bound_holds_for_min_with_poor_multipliers():
     problem = instance("min-coverage-weights")
-    rough = solve_lifted(lift(problem), "scs", max_iters=40)
+    rough = solve_lifted(lifted_model(problem), "scs", max_iters=40)
     assert rough.bound <= optimum("min-coverage-weights") + 1e-7
 
 
@@ -259,7 +265,7 @@ def test_size_options_order_the_bounds():
     sizes, values = {}, {}
     for lift_mode in ("all", "cameras"):
         for products in ("own", "related", "all"):
-            model = lift(problem, lift=lift_mode, products=products)
+            model = lifted_model(problem, lift=lift_mode, products=products)
             sizes[lift_mode, products] = model.size
             values[lift_mode, products] = solve_lifted(model, "clarabel").bound
     lp_value = bound(problem, "lp", tighten=False)
@@ -293,7 +299,7 @@ def test_auto_lift_uses_the_full_lift_for_small_models_and_cameras_beyond():
 def test_lifted_size_is_reported_before_solving_and_estimates_the_model():
     problem = instance("fix-k2-groups")
     estimate = lifted_size(problem)
-    model = lift(problem)
+    model = lifted_model(problem)
     assert estimate.order == model.size.order == model.order
     assert model.size.rows <= estimate.rows
     assert model.size.nonzeros <= estimate.nonzeros
