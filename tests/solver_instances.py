@@ -211,6 +211,9 @@ def family_instances() -> dict[str, Problem]:
                                               tracking=Tracking([[3, 4, 5]], 0.0, 20)),
         # Target 1 is seen only by cameras 2 and 3, too far apart for a stereo pair.
         "stereo": stereo_problem(matrix=((1, 1, 1, 0), (0, 0, 1, 1))),
+        # The dissertation's rule (eq. 3.23): pair-to-target distance, no baseline.
+        "stereo-distance": stereo_problem(
+            stereo=Stereo(distance=(0.0, 2.5), max_angle=np.radians(40)), cameras=2),
         "stereo-min": stereo_problem(sense="min", coverage=0.5),
         "localization": Problem.from_coverage(
             base, "fix", cameras=3, weights=rng.random(20),
@@ -231,4 +234,5 @@ CONSTRAINED = {
     "tracking-min": lambda p: p.replace(tracking=None),
     "stereo": lambda p: p.replace(stereo=None),
     "stereo-min": lambda p: p.replace(stereo=None),
+    "stereo-distance": lambda p: p.replace(stereo=None),
 }

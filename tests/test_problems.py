@@ -404,6 +404,23 @@ def test_stereo_pairs_need_baseline_and_vergence_angle():
     assert not np.any(yawed.stereo_pairs[0] == 3)
     with pytest.raises(ValueError, match="positions"):
         Problem.from_coverage(np.ones((1, 2)), "fix", stereo=Stereo(baseline=(0, 1)))
+    with pytest.raises(ValueError, match="distance"):
+        Stereo()
+
+
+def test_stereo_pairs_test_the_pair_to_target_distance_of_eq_3_23():
+    # Dissertation eq. 3.23: d1 <= d(pair, target) <= d2, not the baseline. Target 1 at (4, 2)
+    # is seen by pair (1, 2) under a good angle, but that pair's midpoint is 3.8 m away.
+    rule = Stereo(distance=(0.0, 2.5), max_angle=np.radians(40))
+    problem = stereo_problem(stereo=rule)
+    pairs, pair_matrix = problem.stereo_pairs
+    # Without a baseline every two cameras seeing a common target may pair up.
+    np.testing.assert_array_equal(pairs, [[0, 1], [0, 2], [1, 2], [1, 3], [2, 3]])
+    np.testing.assert_array_equal(pair_matrix.toarray(), [[1, 1, 1, 0, 0], [0, 0, 0, 0, 0]])
+    assert stereo_problem().stereo_pairs[1].toarray()[1].sum() == 1  # the baseline rule does
+    far = stereo_problem(stereo=Stereo(distance=(2.01, 2.5), max_angle=np.radians(40)))
+    # Pair (0, 2) has its midpoint 2.0 m from target 0, closer than d1; (0, 1), (1, 2) 2.016 m.
+    np.testing.assert_array_equal(far.stereo_pairs[1].toarray()[0], [1, 0, 1, 0, 0])
 
 
 def test_localization_expansion_matches_the_quadratic_objective():

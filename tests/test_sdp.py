@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import functools
 import math
-import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from solver_instances import INSTANCES, brute_force, hard_instance, instance, random_coverage
+from solver_instances import INSTANCES, brute_force, instance, random_coverage
 
 import camplan
 from camplan.problems import Problem
@@ -327,16 +327,22 @@ def test_a_model_that_would_exhaust_memory_is_refused_quickly_by_default():
     rng = np.random.default_rng(0)
     problem = Problem.from_coverage(random_coverage(rng, 6000, 2000, 0.01), "fix", k=2,
                                     cameras=20)
-    started = time.perf_counter()
-    with pytest.raises(SdpTooLargeError, match="refusing to build it") as caught:
-        solve(problem, "sdp", products="all")
-    assert time.perf_counter() - started < 10
+    # Refused before anything proportional to the model is allocated: count memory, not
+    # seconds (a loaded machine can make any step slow).
+    tracemalloc.start()
+    try:
+        with pytest.raises(SdpTooLargeError, match="refusing to build it") as caught:
+            solve(problem, "sdp", products="all")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 2 * 10**9
     assert caught.value.size.estimated_bytes > 100 * sdp_module.DEFAULT_MEMORY_LIMIT
     assert "lift='cameras'" in str(caught.value)
 
 
-def test_a_time_limit_too_short_for_the_model_returns_the_greedy_placement():
-    problem = hard_instance()
+def test_a_time_limit_too_short_for_the_model_returns_the_greedy_placement(hard_problem):
+    problem = hard_problem
     result = solve(problem, "sdp", time_limit=0.05)
     assert result.status == "time_limit" and result.bound is None
     assert "time limit" in result.message

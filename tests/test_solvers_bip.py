@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from solver_instances import brute_force, hard_instance, instance
+from solver_instances import brute_force, instance
 
 from camplan import solvers
 from camplan.problems import Problem, Tracking, UnreachableSamplesError, formulate
@@ -67,12 +67,12 @@ def test_unreachable_samples_stop_min_before_solving(solver):
 
 
 @pytest.mark.parametrize("solver", EXACT)
-def test_warm_start_is_used(solver):
+def test_warm_start_is_used(solver, hard_problem):
     problem = instance("fix-k2-groups")
     best = brute_force(problem)
     result = solvers.solve(problem, solver=solver, warm_start=best.placement)
     assert result.objective == pytest.approx(best.value)
-    hard = hard_instance()
+    hard = hard_problem
     greedy = solvers.solve(hard, solver=solver, warm_start="greedy", time_limit=0.4)
     # "greedy" is the greedy solver, the same algorithm as swap's start="greedy".
     assert greedy.objective >= solvers.solve(hard, "greedy").objective - 1e-9

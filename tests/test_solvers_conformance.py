@@ -16,7 +16,7 @@ import threading
 
 import numpy as np
 import pytest
-from solver_instances import INSTANCES, brute_force, family_instances, hard_instance, instance
+from solver_instances import INSTANCES, brute_force, family_instances, instance
 
 from camplan import interrupt, solvers
 from camplan.solvers import STATUSES, SolveResult
@@ -183,14 +183,9 @@ def test_seeds_fix_the_answer(solver, name):
         np.testing.assert_array_equal(first.chosen, other.chosen)
 
 
-@functools.cache
-def _hard():
-    return hard_instance()
-
-
 @pytest.mark.parametrize("solver", SOLVERS)
-def test_time_limit_returns_the_incumbent_with_status_bound_and_gap(solver):
-    problem = _hard()
+def test_time_limit_returns_the_incumbent_with_status_bound_and_gap(solver, hard_problem):
+    problem = hard_problem
     result = solvers.solve(problem, solver=solver, time_limit=TIME_LIMIT, seed=0)
     assert result.seconds <= TIME_LIMIT + TIME_SLACK
     allowed = ("time_limit", "optimal") if capabilities(solver).exact else \
@@ -228,11 +223,11 @@ def test_a_stop_requested_before_the_solve_returns_interrupted(solver, stop_flag
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
-def test_ctrl_c_during_a_long_solve_stops_it_with_the_incumbent(solver, stop_flag):
+def test_ctrl_c_during_a_long_solve_stops_it_with_the_incumbent(solver, stop_flag, hard_problem):
     known_limit(solver, "interrupt")
     if solver not in LONG_RUN and not capabilities(solver).exact and solver != "sdp":
         pytest.skip(f"{solver} finishes hard_instance faster than the timer")
-    problem = _hard()
+    problem = hard_problem
     seen = []
     timer = threading.Timer(0.5, interrupt.request)
     timer.start()

@@ -1,6 +1,6 @@
 """Placement problems: the coverage matrix with its requirements, and their BIP formulation.
 
-`Problem` is the single hand-off between geometry and optimization (DESIGN.md §3): every solver
+`Problem` is the single hand-off between geometry and optimization (docs/design.md): every solver
 sees a `Problem`, never geometry.
 """
 

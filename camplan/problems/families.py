@@ -196,50 +196,67 @@ class Tracking:
 class Stereo:
     """A sample counts only when a *stereo pair* of chosen cameras sees it (eq. 3.23).
 
-    A pair (i, j) of candidates is a stereo rig when its baseline ‖C_i − C_j‖ lies in
-    ``baseline`` = (d_min, d_max) metres and, if ``max_yaw_difference`` is given, its optical
-    axes differ in yaw by at most that many radians. It sees sample t when both cameras see t and
-    the vergence angle ∠C_i T C_j lies in [``min_angle``, ``max_angle``] radians. With this family
-    "seen k times" means "seen by k chosen stereo pairs". Two candidates of one location or
-    exactly-one group never form a pair (they cannot both be chosen).
+    The dissertation's rule (seed 003, eq. 3.23): pair (i, j) sees sample k when both cameras
+    see it, d₁ ≤ d(Υ_ij, Λ_k) ≤ d₂ — the distance from the pair (the midpoint of its two camera
+    centres) to the sample, ``distance`` = (d₁, d₂) metres — and the vergence angle
+    ∠C_i T C_j lies in [``min_angle``, ``max_angle``] radians (θ = ``max_angle``). Extra rules:
+    ``baseline`` = (b_min, b_max) metres on ‖C_i − C_j‖ and ``max_yaw_difference`` (radians)
+    on the two optical axes. At least one of ``distance`` and ``baseline`` is needed. With this
+    family "seen k times" means "seen by k chosen stereo pairs". Two candidates of one
+    location or exactly-one group never form a pair (they cannot both be chosen).
 
     Needs the problem's ``candidate_positions`` (N, 3), ``target_positions`` (M, 3) and, for
-    the yaw test, ``candidate_yaws`` (N,).
+    the yaw test, ``candidate_yaws`` (N,) — plain arrays, so no geometry is imported here.
     """
 
-    baseline: tuple[float, float]
+    distance: tuple[float, float] | None = None
+    baseline: tuple[float, float] | None = None
     max_angle: float = np.pi / 2
     min_angle: float = 0.0
     max_yaw_difference: float | None = None
 
     def __post_init__(self) -> None:
-        d_min, d_max = (float(v) for v in self.baseline)
-        if not 0 <= d_min <= d_max or not np.isfinite(d_max):
-            raise ValueError(
-                f"stereo baseline must satisfy 0 <= d_min <= d_max, got {self.baseline}"
-            )
+        if self.distance is None and self.baseline is None:
+            raise ValueError("stereo needs distance=(d1, d2) (eq. 3.23) and/or a baseline")
+        for label in ("distance", "baseline"):
+            bounds = getattr(self, label)
+            if bounds is None:
+                continue
+            low, high = (float(v) for v in bounds)
+            if not 0 <= low <= high or not np.isfinite(high):
+                raise ValueError(f"stereo {label} must satisfy 0 <= min <= max, got {bounds}")
+            object.__setattr__(self, label, (low, high))
         if not 0 <= self.min_angle <= self.max_angle <= np.pi:
             raise ValueError("stereo angles must satisfy 0 <= min_angle <= max_angle <= π")
-        object.__setattr__(self, "baseline", (d_min, d_max))
 
     def pairs(
         self,
         candidate_positions: np.ndarray,
         candidate_yaws: np.ndarray | None,
         excluded_pairs: sp.csr_matrix,
+        visible: sp.csr_matrix,
     ) -> np.ndarray:
-        """(P, 2) sorted candidate index pairs (i < j) that form a stereo rig.
+        """(P, 2) sorted candidate index pairs (i < j) that may form a stereo rig: within the
+        baseline (KD-tree) when one is given, else every two candidates seeing a common sample.
 
         ``excluded_pairs`` is an (N, N) sparse matrix, nonzero where two candidates can never
-        both be chosen (shared group, forced out).
+        both be chosen (shared group, forced out); ``visible`` (M, N) the coverage matrix.
         """
         from scipy.spatial import cKDTree
 
-        d_min, d_max = self.baseline
-        pairs = cKDTree(candidate_positions).query_pairs(d_max, output_type="ndarray")
-        pairs = np.sort(pairs.reshape(-1, 2).astype(np.int64), axis=1)
+        if self.baseline is not None:
+            b_min, b_max = self.baseline
+            pairs = cKDTree(candidate_positions).query_pairs(b_max, output_type="ndarray")
+            pairs = np.sort(pairs.reshape(-1, 2).astype(np.int64), axis=1)
+            lengths = np.linalg.norm(candidate_positions[pairs[:, 0]]
+                                     - candidate_positions[pairs[:, 1]], axis=1)
+            pairs = pairs[lengths >= b_min]
+        else:
+            seen = sp.csr_matrix(visible != 0, dtype=np.float64)
+            common = sp.triu(seen.T @ seen, k=1).tocoo()
+            pairs = np.column_stack([common.row, common.col]).astype(np.int64)
         i, j = pairs[:, 0], pairs[:, 1]
-        keep = np.linalg.norm(candidate_positions[i] - candidate_positions[j], axis=1) >= d_min
+        keep = np.ones(len(pairs), bool)
         if self.max_yaw_difference is not None:
             if candidate_yaws is None:
                 raise ValueError("stereo max_yaw_difference needs the problem's candidate_yaws")
@@ -258,16 +275,22 @@ class Stereo:
         candidate_positions: np.ndarray,
         target_positions: np.ndarray,
     ) -> sp.csr_matrix:
-        """(M, P) 0/1 matrix: pair p sees sample t (both see it, vergence angle in range)."""
+        """(M, P) 0/1 matrix: pair p sees sample t (both see it, the vergence angle in range,
+        and, with ``distance``, the pair's midpoint at a distance in range)."""
         seen = sp.csc_matrix(visible != 0, dtype=np.float64)
         both = seen[:, pairs[:, 0]].multiply(seen[:, pairs[:, 1]]).tocoo()
         rows, columns = both.row, both.col
-        to_first = candidate_positions[pairs[columns, 0]] - target_positions[rows]
-        to_second = candidate_positions[pairs[columns, 1]] - target_positions[rows]
+        first = candidate_positions[pairs[columns, 0]]
+        second = candidate_positions[pairs[columns, 1]]
+        to_first, to_second = first - target_positions[rows], second - target_positions[rows]
         norms = np.linalg.norm(to_first, axis=1) * np.linalg.norm(to_second, axis=1)
         cosine = np.einsum("ij,ij->i", to_first, to_second) / np.maximum(norms, 1e-12)
         angle = np.arccos(np.clip(cosine, -1.0, 1.0))
         keep = (angle >= self.min_angle - 1e-12) & (angle <= self.max_angle + 1e-12)
+        if self.distance is not None:
+            d_min, d_max = self.distance
+            reach = np.linalg.norm((to_first + to_second) / 2, axis=1)  # midpoint to sample
+            keep &= (reach >= d_min - 1e-12) & (reach <= d_max + 1e-12)
         return sp.csr_matrix(
             (np.ones(int(keep.sum())), (rows[keep], columns[keep])),
             shape=(visible.shape[0], len(pairs)),

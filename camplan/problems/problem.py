@@ -337,7 +337,7 @@ class Problem:
             return None
         exclusive = self.groups.T @ self.groups + self.exactly_one.T @ self.exactly_one
         pairs = self.stereo.pairs(
-            self.candidate_positions, self.candidate_yaws, sp.csr_matrix(exclusive)
+            self.candidate_positions, self.candidate_yaws, sp.csr_matrix(exclusive), self.matrix
         )
         if self.forced_out.size:
             out = np.zeros(self.n_candidates, bool)

@@ -4,7 +4,7 @@
     ...                                 # build and solve a model of ``reduced``
     chosen = lift_back(chosen_on_reduced)
 
-Both steps are exact (docs/design.md, "Reductions"): ``collapse`` merges identical target rows
+Both steps are exact (docs/design.md, "Formulations"): ``collapse`` merges identical target rows
 (`Problem.collapsed`), ``reduce`` forces out dominated candidates
 (`camplan.problems.reductions`). Candidates keep their indices, so a placement of the reduced
 problem is a placement of the original; `LiftBack` maps it back (and checks its indices) and

@@ -1,6 +1,6 @@
 """SDP sizing: the options, the lifted model's size (PSD order, rows, non-zeros, peak memory)
 estimated before anything proportional to it is allocated, and which products are lifted.
-See `camplan.solvers.sdp` for the relaxation and docs/design.md, "Bounds"."""
+See `camplan.solvers.sdp` for the relaxation and docs/design.md, "Solvers"."""
 
 from __future__ import annotations
 
