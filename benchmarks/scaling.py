@@ -33,7 +33,8 @@ from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
 from camplan.solvers import solve
 from camplan.solvers.base import Clock
-from camplan.solvers.metropolis import Chain, calibrated_temperature, start_placement
+from camplan.solvers.metropolis import Chain, calibrated_temperature, warm_up_kernels
+from camplan.solvers.warm_start import initial_placement
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -92,7 +93,7 @@ def synthetic_coverage(n_candidates: int, n_targets: int, density: float,
 def moves_per_second(problem: Problem, seconds: float, seed: int = 0) -> tuple[float, float]:
     """Metropolis moves per second from a random start at the calibrated temperature (the
     rate an annealing stage runs at): (moves/s, accepted fraction)."""
-    chain = Chain(problem, start_placement(problem, "random", seed, 0), cov.new_rng(seed, 1))
+    chain = Chain(problem, initial_placement(problem, "random", seed, 0), cov.new_rng(seed, 1))
     temperature = calibrated_temperature(chain.sample_deltas(500), 0.1)
     clock = Clock(seconds)
     started = time.perf_counter()
@@ -189,6 +190,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "scaling.md")
     args = parser.parse_args()
     cov.warm_up()
+    warm_up_kernels()  # the Metropolis chain below is timed by its own clock
     rows = [run_case(*case, args.swap_limit, args.anneal_seconds)
             for case in (CASES[:2] if args.quick else CASES)]
     text = report(rows)
