@@ -103,7 +103,11 @@ class ScoringArrays(NamedTuple):
 
 
 class StateArrays(NamedTuple):
-    """`State` for the kernels (the same arrays, updated in place)."""
+    """A search state for the kernels: ``chosen`` (N,) bool; ``slots`` (N,) int32: the
+    removable (not forced-in) chosen candidates in ``slots[:sizes[0]]``; ``slot_of`` (N,)
+    int32 position in ``slots`` or −1; ``counts`` (M,) coverage counts; ``occupancy`` (G,)
+    int32 cameras per group; ``sizes`` int64 [removable, chosen]; ``sums`` float64 [W, cost
+    sum, camera-term sum]."""
 
     chosen: np.ndarray
     slots: np.ndarray
@@ -326,23 +330,11 @@ def default_shortfall_weight(model: CoverageModel, row_value: np.ndarray) -> flo
 # ---------------------------------------------------------------------------- search state
 
 
-@dataclass
-class State:
-    """A placement with its incremental bookkeeping, shared by swap, metropolis and annealing.
+class State(StateArrays):
+    """A placement with its incremental bookkeeping, shared by swap, metropolis and annealing
+    (the arrays of `StateArrays`, updated in place by the kernels)."""
 
-    ``chosen`` (N,) bool; ``slots`` (N,) int32: the removable (not forced-in) chosen
-    candidates in ``slots[:sizes[0]]``; ``slot_of`` (N,) int32 position in ``slots`` or −1;
-    ``counts`` (M,) coverage counts; ``occupancy`` (G,) int32 cameras per group; ``sizes`` int64
-    [removable, chosen]; ``sums`` float64 [W, cost sum, camera-term sum].
-    """
-
-    chosen: np.ndarray
-    slots: np.ndarray
-    slot_of: np.ndarray
-    counts: np.ndarray
-    occupancy: np.ndarray
-    sizes: np.ndarray
-    sums: np.ndarray
+    __slots__ = ()
 
     @classmethod
     def of(cls, model: CoverageModel, scoring: Scoring, placement: np.ndarray) -> State:
@@ -369,8 +361,8 @@ class State:
                    np.array([removable.size, indices.size], np.int64), sums)
 
     def as_tuple(self) -> StateArrays:
-        return StateArrays(self.chosen, self.slots, self.slot_of, self.counts, self.occupancy,
-                           self.sizes, self.sums)
+        """The same arrays as the plain named tuple the kernels are compiled for."""
+        return StateArrays(*self)
 
     def placement(self) -> np.ndarray:
         return np.flatnonzero(self.chosen)

@@ -24,7 +24,11 @@ from camplan.solvers.base import Capabilities, Solver, SolveResult
 from camplan.solvers.prepare import prepare
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock
-from camplan.solvers.warm_start import check_warm_start, repair_placement, warm_start_placement
+from camplan.solvers.warm_start import (
+    check_warm_start,
+    incumbent_or_repair,
+    warm_start_placement,
+)
 
 __all__ = ["Bip"]
 
@@ -128,12 +132,7 @@ class Bip(Solver):
         chosen = lift_back(formulation.placement(highs.getSolution().col_value)
                            if has_solution else None)
         bound = info.mip_dual_bound if status in ("optimal", "time_limit", "feasible") else None
-        message = ""
-        if chosen is None and status in ("time_limit", "feasible"):
-            fallback = repair_placement(problem)
-            if problem.is_feasible(fallback):
-                chosen = fallback
-                message = "HiGHS had no incumbent when it stopped; the repair placement is returned"
+        chosen, message = incumbent_or_repair(problem, chosen, status, "HiGHS")
         if status == "error" and has_solution:
             status = "feasible"
         if status == "infeasible":

@@ -24,7 +24,11 @@ from camplan.solvers.base import Capabilities, Solver, SolveResult
 from camplan.solvers.prepare import prepare
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock
-from camplan.solvers.warm_start import check_warm_start, repair_placement, warm_start_placement
+from camplan.solvers.warm_start import (
+    check_warm_start,
+    incumbent_or_repair,
+    warm_start_placement,
+)
 
 __all__ = ["BipCbc"]
 
@@ -181,12 +185,7 @@ class BipCbc(Solver):
         elif status == "optimal" and has_solution:
             bound = pulp.value(model.objective)
         trace = _trace(log, sign, offset)
-        message = ""
-        if chosen is None and status in ("time_limit", "feasible"):
-            fallback = repair_placement(problem)
-            if problem.is_feasible(fallback):
-                chosen = fallback
-                message = "CBC had no incumbent at the time limit; the repair placement is returned"
+        chosen, message = incumbent_or_repair(problem, chosen, status, "CBC")
         if status == "infeasible":
             message = f"CBC: {native}"
         details = {

@@ -21,8 +21,8 @@ from camplan.problems import Problem
 from camplan.solvers._repair import round_and_repair
 from camplan.solvers.termination import Clock
 
-__all__ = ["check_start", "check_warm_start", "initial_placement", "repair_placement",
-           "warm_start_placement"]
+__all__ = ["check_start", "check_warm_start", "incumbent_or_repair", "initial_placement",
+           "repair_placement", "warm_start_placement"]
 
 STARTS = ("random", "greedy")
 
@@ -66,6 +66,18 @@ def check_warm_start(warm_start: Any, solver: str) -> None:
 def repair_placement(problem: Problem) -> np.ndarray:
     """The greedy repair placement (`camplan.solvers._repair.round_and_repair`, no scores)."""
     return round_and_repair(problem)
+
+
+def incumbent_or_repair(problem: Problem, chosen: Any, status: str,
+                        backend: str) -> tuple[Any, str]:
+    """(placement, message): a backend's incumbent, or — when it stopped without one — the
+    repair placement if that is feasible (with a message saying so)."""
+    if chosen is not None or status not in ("time_limit", "feasible"):
+        return chosen, ""
+    fallback = repair_placement(problem)
+    if not problem.is_feasible(fallback):
+        return None, ""
+    return fallback, f"{backend} had no incumbent when it stopped; the repair placement is returned"
 
 
 def warm_start_placement(problem: Problem, warm_start: Any, seed: int = 0,
