@@ -92,7 +92,10 @@ class PackingArrays(NamedTuple):
 
 
 class ScoringArrays(NamedTuple):
-    """`Scoring` for the kernels."""
+    """What a search maximizes, for the kernels: ``row_value`` (M,) r_j; ``reward`` 1 (FIX) or
+    0 (MIN); ``camera_term`` (N,) σ or cost per chosen camera; ``shortfall_weight`` λ ≥ 0 per
+    unit of R − W; ``requirement`` R; ``feasible_from`` W at which a placement counts as
+    meeting the requirement (R minus a tolerance; −inf for FIX)."""
 
     row_value: np.ndarray
     reward: float
@@ -121,28 +124,17 @@ class StateArrays(NamedTuple):
 # ---------------------------------------------------------------------------- the model
 
 
-@dataclass(frozen=True)
-class Scoring:
-    """What a search maximizes; see the module docstring.
+class Scoring(ScoringArrays):
+    """What a search maximizes (the fields of `ScoringArrays`); see the module docstring."""
 
-    ``row_value``: (M,) r_j; ``reward``: 1 (FIX) or 0 (MIN); ``camera_term``: (N,) σ or cost
-    per chosen camera; ``shortfall_weight``: λ ≥ 0 per unit of R − W; ``requirement``: R;
-    ``feasible_from``: W at which a placement counts as meeting the requirement (R minus a
-    tolerance; −inf for FIX).
-    """
-
-    row_value: np.ndarray
-    reward: float
-    camera_term: np.ndarray
-    shortfall_weight: float
-    requirement: float
-    feasible_from: float
+    __slots__ = ()
 
     def score(self, covered: float, term_sum: float) -> float:
         """The score of a placement with covered value W and camera-term sum (`_counts.score`)."""
         return float(score(covered, term_sum, self.as_tuple()))
 
     def as_tuple(self) -> ScoringArrays:
+        """The plain named tuple the kernels are compiled for (floats made floats)."""
         return ScoringArrays(self.row_value, float(self.reward), self.camera_term,
                              float(self.shortfall_weight), float(self.requirement),
                              float(self.feasible_from))

@@ -35,6 +35,7 @@ add coverage, the objective is optimal.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 from typing import Any
@@ -82,6 +83,7 @@ def surrogate_gains(eligible, counts, row_value, k, threshold, col_ptr, col_rows
     return gains
 
 
+@functools.cache  # once per process: also called inside timed helpers
 def warm_up_kernels() -> None:
     """Compile (or load) this module's kernels on a tiny problem."""
     model, scoring, state = cov.tiny()

@@ -14,6 +14,7 @@ O(N log N + Σ nnz of its cameras).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -133,6 +134,7 @@ def marginal_orders(log_probability: np.ndarray, draws: int,
     return np.argsort(-keys, axis=1, kind="stable").astype(np.int64)
 
 
+@functools.cache  # once per process: also called inside timed helpers
 def warm_up_kernels() -> None:
     """Compile (or load) this module's kernel on a tiny problem."""
     model, scoring, _ = cov.tiny()

@@ -25,6 +25,7 @@ the requirement count as best.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -154,6 +155,7 @@ def metropolis_chunk(n_moves, temperature, fixed_size, rng, state, best_slots, b
     return feasible_proposals, accepted, n_deltas
 
 
+@functools.cache  # once per process: also called inside timed helpers
 def warm_up_kernels() -> None:
     """Compile (or load) this module's kernel (and swap's, for the polish) on a tiny problem."""
     swap.warm_up_kernels()

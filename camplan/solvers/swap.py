@@ -20,6 +20,7 @@ m · N placements. An applied move updates the gains in O(nnz of the two columns
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -117,6 +118,7 @@ def best_exchange(fixed_size, state, gains, correction, columns, rows, packing, 
     return best_delta, best_out, best_into
 
 
+@functools.cache  # once per process: also called inside timed helpers
 def warm_up_kernels() -> None:
     """Compile (or load) this module's kernels on a tiny problem."""
     model, scoring, state = cov.tiny()
