@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import ClassVar, NamedTuple
 
@@ -47,6 +48,7 @@ from camplan.solvers._counts import (
     new_rng,
     score,
 )
+from camplan.solvers.base import Solver
 
 __all__ = [
     "SUPPORTED_FEATURES",
@@ -54,6 +56,7 @@ __all__ = [
     "PackingArrays",
     "Scoring",
     "ScoringArrays",
+    "SearchSolver",
     "Sparse",
     "State",
     "StateArrays",
@@ -358,6 +361,18 @@ class State(StateArrays):
 
     def placement(self) -> np.ndarray:
         return np.flatnonzero(self.chosen)
+
+
+class SearchSolver(Solver):
+    """Base of the approximate solvers: `Solver.prepare` compiles the shared kernels and the
+    solver's own (``kernels``: warm-up functions of its module) before the clock starts."""
+
+    kernels: ClassVar[tuple[Callable[[], None], ...]] = ()
+
+    def prepare(self) -> None:
+        warm_up()
+        for warm_up_kernels in self.kernels:
+            warm_up_kernels()
 
 
 _warm = False

@@ -34,7 +34,7 @@ import numpy as np
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
 from camplan.solvers import metropolis
-from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.base import Capabilities, SolveResult
 from camplan.solvers.metropolis import Chain, calibrated_temperature, check_chain_options
 from camplan.solvers.registry import register
 from camplan.solvers.swap import local_search
@@ -68,7 +68,7 @@ def temperature_schedule(initial: float, final: float, cooling: str = "geometric
 
 
 @register
-class Annealing(Solver):
+class Annealing(cov.SearchSolver):
     """Simulated annealing (Algorithm 6); see the module docstring for the schedule.
 
     Parameters
@@ -102,6 +102,7 @@ class Annealing(Solver):
     """
 
     name = "annealing"
+    kernels = (metropolis.warm_up_kernels,)
     capabilities = Capabilities(features=cov.SUPPORTED_FEATURES, randomized=True)
 
     def __init__(self, cooling: str = "geometric", cooling_rate: float = 0.9,
@@ -137,11 +138,6 @@ class Annealing(Solver):
         self.neighbourhood = neighbourhood
         self.polish = bool(polish)
         self.max_iterations = max_iterations
-
-    def prepare(self) -> None:
-        """Compile (or load) the numba kernels before the clock starts."""
-        cov.warm_up()
-        metropolis.warm_up_kernels()
 
     def _temperatures(self, chain: Chain) -> tuple[float, float]:
         deltas = chain.sample_deltas(1000)

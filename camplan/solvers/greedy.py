@@ -46,7 +46,7 @@ from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
 from camplan.solvers._counts import jit, jit_inline
 from camplan.solvers._packing import Packing
-from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.base import Capabilities, SolveResult
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock, MaxIterations
 
@@ -271,7 +271,7 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
 
 
 @register
-class Greedy(Solver):
+class Greedy(cov.SearchSolver):
     """Greedy (Algorithm 2), lazy by default; see the module docstring.
 
     Parameters
@@ -293,6 +293,7 @@ class Greedy(Solver):
     """
 
     name = "greedy"
+    kernels = (warm_up_kernels,)
     capabilities = Capabilities(features=cov.SUPPORTED_FEATURES, has_bound=True,
                                 bound_always=False)
 
@@ -303,11 +304,6 @@ class Greedy(Solver):
         self.cost_benefit = cost_benefit
         self.prune = bool(prune)
         self.max_iterations = max_iterations
-
-    def prepare(self) -> None:
-        """Compile (or load) the numba kernels before the clock starts."""
-        cov.warm_up()
-        warm_up_kernels()
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:

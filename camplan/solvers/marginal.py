@@ -23,7 +23,7 @@ from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
 from camplan.solvers._counts import apply_column, jit, score
 from camplan.solvers._packing import can_add
-from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.base import Capabilities, SolveResult
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock, MaxIterations
 
@@ -160,7 +160,7 @@ def marginal_probabilities(problem: Problem) -> np.ndarray:
 
 
 @register
-class Marginal(Solver):
+class Marginal(cov.SearchSolver):
     """Best of N draws from the marginal distribution (Algorithm 4); FIX problems only.
 
     Parameters
@@ -174,6 +174,7 @@ class Marginal(Solver):
     """
 
     name = "marginal"
+    kernels = (warm_up_kernels,)
     capabilities = Capabilities(senses=frozenset({"fix"}), features=cov.SUPPORTED_FEATURES,
                                 randomized=True)
 
@@ -183,11 +184,6 @@ class Marginal(Solver):
         MaxIterations.parse(max_iterations)
         self.draws = draws
         self.max_iterations = max_iterations
-
-    def prepare(self) -> None:
-        """Compile (or load) the numba kernels before the clock starts."""
-        cov.warm_up()
-        warm_up_kernels()
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:

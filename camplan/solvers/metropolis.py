@@ -44,7 +44,7 @@ from camplan.solvers._counts import (
     score,
 )
 from camplan.solvers._packing import can_enter
-from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.base import Capabilities, SolveResult
 from camplan.solvers.registry import register
 from camplan.solvers.swap import local_search
 from camplan.solvers.termination import Clock, MaxIterations, best_so_far
@@ -313,7 +313,7 @@ def check_chain_options(max_iterations: Any, neighbourhood: Any, start: Any) -> 
 
 
 @register
-class Metropolis(Solver):
+class Metropolis(cov.SearchSolver):
     """Metropolis sampling at a fixed temperature (Algorithm 5); see the module docstring.
 
     Parameters
@@ -342,6 +342,7 @@ class Metropolis(Solver):
     """
 
     name = "metropolis"
+    kernels = (warm_up_kernels,)
     capabilities = Capabilities(features=cov.SUPPORTED_FEATURES, randomized=True)
 
     def __init__(self, temperature: float | None = None, acceptance: float = 0.02,
@@ -362,11 +363,6 @@ class Metropolis(Solver):
         self.neighbourhood = neighbourhood
         self.polish = bool(polish)
         self.max_iterations = max_iterations
-
-    def prepare(self) -> None:
-        """Compile (or load) the numba kernels before the clock starts."""
-        cov.warm_up()
-        warm_up_kernels()
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:

@@ -29,7 +29,7 @@ from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
 from camplan.solvers._counts import jit, score
 from camplan.solvers._packing import can_enter
-from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.base import Capabilities, SolveResult
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock, MaxIterations, best_so_far
 from camplan.solvers.warm_start import check_start, initial_placement
@@ -182,7 +182,7 @@ def local_search(problem: Problem, start: np.ndarray, clock: Clock,
 
 
 @register
-class Swap(Solver):
+class Swap(cov.SearchSolver):
     """Best-improvement exchange heuristic (Algorithm 3); see the module docstring.
 
     Parameters
@@ -199,6 +199,7 @@ class Swap(Solver):
     """
 
     name = "swap"
+    kernels = (warm_up_kernels,)
     capabilities = Capabilities(features=cov.SUPPORTED_FEATURES, randomized=True)
 
     def __init__(self, start: Any = None, max_iterations: int | None = None,
@@ -210,11 +211,6 @@ class Swap(Solver):
         self.start = start
         self.max_iterations = max_iterations
         self.restarts = restarts
-
-    def prepare(self) -> None:
-        """Compile (or load) the numba kernels before the clock starts."""
-        cov.warm_up()
-        warm_up_kernels()
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:
