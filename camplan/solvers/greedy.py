@@ -38,7 +38,7 @@ from __future__ import annotations
 import functools
 import heapq
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -46,7 +46,7 @@ from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
 from camplan.solvers._counts import jit, jit_inline
 from camplan.solvers._packing import Packing
-from camplan.solvers.base import Capabilities, SolveResult
+from camplan.solvers.base import STOPPED, Capabilities, SolveResult
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock, MaxIterations
 
@@ -96,22 +96,20 @@ def warm_up_kernels() -> None:
 _ONE_MINUS_INV_E = 1.0 - 1.0 / math.e
 
 
-class GreedyRun:
+class GreedyRun(NamedTuple):
     """The outcome of `greedy_placement`: ``chosen`` (sorted indices), ``order`` (candidates in
     the order they were added, forced-in first), ``trace`` [(seconds, objective, None)],
-    ``evaluations`` (gain evaluations of single candidates), ``stopped`` (None, "time_limit"
-    or "max_iterations"), ``exhausted`` (True when FIX stopped because no gain was positive),
-    ``met`` (MIN: the requirement holds)."""
+    ``evaluations`` (gain evaluations of single candidates), ``stopped`` (None,
+    "time_limit", "interrupted" or "max_iterations"), ``exhausted`` (True when FIX stopped
+    because no gain was positive), ``met`` (MIN: the requirement holds)."""
 
-    def __init__(self, chosen: np.ndarray, order: list[int], trace: list, evaluations: int,
-                 stopped: str | None, exhausted: bool, met: bool) -> None:
-        self.chosen = chosen
-        self.order = order
-        self.trace = trace
-        self.evaluations = evaluations
-        self.stopped = stopped
-        self.exhausted = exhausted
-        self.met = met
+    chosen: np.ndarray
+    order: list[int]
+    trace: list
+    evaluations: int
+    stopped: str | None
+    exhausted: bool
+    met: bool
 
 
 def _use_ratio(problem: Problem, cost_benefit: bool | None) -> bool:
@@ -195,7 +193,7 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
             stopped = "max_iterations"
             break
         if clock.expired():
-            stopped = "time_limit"
+            stopped = clock.stop_status()
             break
         best = -1
         if lazy:
@@ -311,9 +309,9 @@ class Greedy(cov.SearchSolver):
                                prune=self.prune, clock=clock, max_iterations=self.max_iterations)
         info: dict[str, Any] = {"evaluations": run.evaluations, "order": run.order,
                                 "lazy": self.lazy}
-        if run.stopped == "time_limit":
-            return self.finish(problem, clock, run.chosen, status="time_limit", trace=run.trace,
-                               message="time limit reached before the greedy finished",
+        if run.stopped in STOPPED:
+            return self.finish(problem, clock, run.chosen, status=run.stopped, trace=run.trace,
+                               message=f"stopped ({run.stopped}) before the greedy finished",
                                info=info)
         message = "stopped at max_iterations" if run.stopped else ""
         if problem.sense == "min" and not run.met:
