@@ -115,10 +115,11 @@ def test_placement_is_feasible_and_objective_is_exact(solver, name):
     problem, result = problem_named(name), solved(solver, name)
     if optimum(name).value is None:
         assert result.objective is None
-        # Exact solvers prove it; a heuristic says it found nothing feasible ("error" with
-        # the violated constraint), never "feasible" or "optimal".
-        expected = "infeasible" if capabilities(solver).exact else ("infeasible", "error")
-        assert result.status in expected, result.status
+        # A solver with a proven bound proves it ("infeasible"); a heuristic reports "error"
+        # with the constraint its best placement violates — never "feasible" or "optimal".
+        declared = capabilities(solver)
+        expected = "infeasible" if declared.has_bound and declared.bound_always else "error"
+        assert result.status == expected, (result.status, result.message)
         assert result.message
         return
     assert result.has_placement, f"{result.status}: {result.message}"
