@@ -12,7 +12,7 @@ import scipy.sparse as sp
 from camplan.problems.families import _index_sets_to_matrix
 
 __all__ = ["Feasibility", "UnreachableSamplesError", "as_csr", "few", "group_matrix",
-           "index_array", "optional_array", "readonly"]
+           "index_array", "nonnegative_vector", "optional_array", "readonly"]
 
 
 class UnreachableSamplesError(ValueError):
@@ -135,6 +135,16 @@ def index_array(value: Any, n: int, what: str) -> np.ndarray:
     if array.size and (array[0] < 0 or array[-1] >= n):
         raise ValueError(f"{what}: candidate indices must lie in [0, {n})")
     return readonly(array)
+
+
+def nonnegative_vector(value: Any, n: int, what: str, per: str) -> np.ndarray:
+    """A read-only (n,) float array of finite values ≥ 0 (all ones when ``value`` is None)."""
+    vector = np.ones(n) if value is None else np.array(value, float)
+    if vector.shape != (n,):
+        raise ValueError(f"{what} must have one value per {per} ({n}), got shape {vector.shape}")
+    if not np.all(np.isfinite(vector)) or np.any(vector < 0):
+        raise ValueError(f"{what} must be finite and >= 0")
+    return readonly(vector)
 
 
 def few(indices: np.ndarray, limit: int = 8) -> str:

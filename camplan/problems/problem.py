@@ -36,6 +36,7 @@ from camplan.problems._checks import (
     few,
     group_matrix,
     index_array,
+    nonnegative_vector,
     optional_array,
     readonly,
 )
@@ -135,20 +136,9 @@ class Problem:
                              f"integer >= 1, got {self.k!r}")
         put("k", int(self.k))
 
-        weights = np.ones(n_targets) if self.weights is None else np.array(self.weights, float)
-        if weights.shape != (n_targets,):
-            raise ValueError(f"weights must have one value per target sample ({n_targets}), "
-                             f"got shape {weights.shape}")
-        if not np.all(np.isfinite(weights)) or np.any(weights < 0):
-            raise ValueError("weights must be finite and >= 0")
-        put("weights", readonly(weights))
-        costs = np.ones(n_candidates) if self.costs is None else np.array(self.costs, float)
-        if costs.shape != (n_candidates,):
-            raise ValueError(f"costs must have one value per candidate ({n_candidates}), "
-                             f"got shape {costs.shape}")
-        if not np.all(np.isfinite(costs)) or np.any(costs < 0):
-            raise ValueError("costs must be finite and >= 0")
-        put("costs", readonly(costs))
+        put("weights", nonnegative_vector(self.weights, n_targets, "weights",
+                                          "target sample"))
+        put("costs", nonnegative_vector(self.costs, n_candidates, "costs", "candidate"))
 
         if self.cameras is not None:
             if isinstance(self.cameras, bool) or not isinstance(self.cameras, int | np.integer) \
