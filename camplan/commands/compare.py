@@ -55,7 +55,8 @@ def compare(
     objective / bound / gap / seconds, convergence traces and every placement's map."""
     quiet(as_json)
     from camplan.commands._contract import run_stage
-    from camplan.report.compare import run_comparison, write_reports
+    from camplan.evaluation.comparison import run_comparison
+    from camplan.report.compare import write_reports
     from camplan.sizing import check_monte_carlo
     from camplan.suspicious import problem_warnings, study_warnings
 
