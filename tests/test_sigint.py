@@ -6,6 +6,7 @@ on stderr and writes nothing."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -20,13 +21,14 @@ LAB = ROOT / "environments" / "lab.yaml"
 
 
 def _interrupt(args: list[str], marker: str, tmp_path: Path) -> tuple[int, float, str]:
-    """Start the CLI, wait for the stderr line containing ``marker`` and one more second,
-    send SIGINT; the exit status, the seconds from signal to exit, and stderr after it."""
+    """Start the CLI, wait for the stderr line matching the regular expression ``marker`` and
+    one more second, send SIGINT; the exit status, the seconds from signal to exit, and
+    stderr after it."""
     process = subprocess.Popen([sys.executable, "-m", "camplan.cli", *args], cwd=tmp_path,
                                env={**os.environ, "PYTHONPATH": str(ROOT)},
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     for line in process.stderr:
-        if marker in line:
+        if re.search(marker, line):
             break
     else:
         pytest.fail(f"the run ended before {marker!r}")
@@ -55,12 +57,14 @@ def test_sigint_during_the_build(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_sigint_during_the_solve(tmp_path: Path) -> None:
+    # wait for a progress line with an incumbent, so there is one to keep
     status, seconds, stderr = _interrupt(["optimize", str(LAB), "--time-limit", "120",
-                                          "--out", "out"], "solving with bip", tmp_path)
+                                          "--out", "out"], r"incumbent \d", tmp_path)
     print(f"SIGINT in the solve: exit after {seconds:.3f} s (load {os.getloadavg()[0]:.1f})")
     assert status == 130
     assert seconds < 5
     last = stderr.strip().splitlines()[-1]
-    assert last.startswith("camplan: interrupted (Ctrl-C) during the solve")
-    assert last.endswith("nothing written")
+    assert last.startswith("camplan: interrupted (Ctrl-C) during the solve; the solver's "
+                           "incumbent: 7 cameras, objective ")
+    assert "(status interrupted); nothing written" in last
     assert list(tmp_path.iterdir()) == []

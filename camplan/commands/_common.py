@@ -246,19 +246,14 @@ def run_solver(problem, solver: str, time_limit: float | None, seed: int, bound:
                study_path: Path | None = None, progress=None):
     """Solve in a stage Ctrl-C can stop; a solver that supports it reports ``progress``
     (seconds, objective, bound) and keeps its incumbent when stopped."""
-    import inspect
-
     from camplan.problems import UnreachableSamplesError
     from camplan.solvers import solve
 
-    options = {}
-    if progress is not None and "progress" in inspect.signature(solve).parameters:
-        options["progress"] = progress
     progress_line(f"solving with {solver} (time limit {time_limit:g} s; Ctrl-C keeps the "
                   f"incumbent)")
     try:
         return run_stage(lambda: solve(problem, solver, time_limit=time_limit, seed=seed,
-                                       bound=bound, **options), keeps_result=True,
+                                       bound=bound, progress=progress), keeps_result=True,
                          stage="the solve")
     except UnreachableSamplesError as error:
         fail(f"{study_path or 'problem'}: targets: {len(error.indices)} of "
