@@ -15,6 +15,7 @@ Limits (the CLI's ``--max-pairs`` / ``--max-memory`` override them):
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import asdict, dataclass
 
@@ -118,11 +119,18 @@ def _occluder_windows(targets) -> float:
     return math.ceil(max(targets.angle_of_view_deg - targets.occlusion.beta_m, 0) / step) + 1
 
 
+def _path_length(path: list) -> float:
+    """Length in metres of a polyline [[x, y], ...]."""
+    return sum(math.dist(a, b) for a, b in itertools.pairwise(path))
+
+
 def _target_positions(targets, environment) -> float:
     sampling = targets.sampling
     area = environment.boundary.area
     if sampling.method == "grid":
         total = area / sampling.spacing**2
+    elif sampling.method == "trajectory":
+        total = sum(_path_length(path) for path in sampling.paths) / sampling.spacing + 1
     else:
         total = float(sampling.count)
     for region in targets.regions:

@@ -130,10 +130,12 @@ def _check_arrays(arrays: dict[str, np.ndarray], fail) -> None:
     if arrays["target_weight"].size and arrays["target_weight"].min() < 0:
         raise fail("negative weights", "target_weight")
     intrinsics = arrays["camera_type_intrinsics"]
-    if intrinsics.size and not (np.all(intrinsics[:, :4] > 0) and np.all(intrinsics[:, 4] >= 0)
+    finite = np.isfinite(intrinsics[:, [0, 1, 2, 3, 4, 6]])  # only d_max may be infinite
+    if intrinsics.size and not (np.all(finite) and np.all(intrinsics[:, :4] > 0)
+                                and np.all(intrinsics[:, 4] >= 0)
                                 and np.all(intrinsics[:, 4] < intrinsics[:, 5])
                                 and np.all(intrinsics[:, 6] >= 0)):
-        raise fail("expected width, height, fx, fy > 0, 0 <= d_min < d_max, cost >= 0",
+        raise fail("expected finite width, height, fx, fy > 0, 0 <= d_min < d_max, cost >= 0",
                    "camera_type_intrinsics")
     try:
         matrix = sp.csr_matrix((arrays["data"], arrays["indices"], arrays["indptr"]),
