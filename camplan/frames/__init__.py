@@ -1,0 +1,38 @@
+"""camplan.frames — where one shared pan-tilt-zoom camera points when many users ask at once.
+
+Panorama coordinates, numpy only (no meshes): requests are rectangles, a frame is (x, y, z)
+with width aspect[0]·z and height aspect[1]·z. `select` solves one cycle; `FrameSelector`
+runs cycle after cycle with temporal fairness (000 §2.6.2). Names are imported on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+#: public name → module that defines it
+_EXPORTS = {
+    "Camera": "camplan.frames.model",
+    "Frame": "camplan.frames.model",
+    "Requests": "camplan.frames.model",
+    "Solution": "camplan.frames.model",
+    "satisfaction": "camplan.frames.metrics",
+    "total": "camplan.frames.metrics",
+    "select": "camplan.frames.api",
+    "FrameResult": "camplan.frames.api",
+    "FrameSelector": "camplan.frames.selector",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'camplan.frames' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

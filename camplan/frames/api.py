@@ -1,0 +1,135 @@
+"""The public entry point of camplan.frames: `select` one frame for a set of requests.
+
+Every algorithm module of the package exposes ``METHODS: dict[str, Callable]`` with the
+shared signature ``f(requests, camera, *, metric, b, weights, **options) -> Solution``; `select`
+finds them there, so a new module is one entry in `ALGORITHM_MODULES`. Method ``"auto"`` picks
+an exact algorithm where it is fast enough for the camera's zoom kind and n, otherwise an
+approximation with its guarantee (see `choose_method`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import inspect
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+
+from camplan.errors import StudyError
+from camplan.frames.metrics import METRICS, satisfaction
+from camplan.frames.model import Camera, Frame, Requests
+
+__all__ = ["DEFAULT_EPSILON", "FrameResult", "choose_method", "methods", "select"]
+
+#: modules that define frame-selection algorithms (one ``METHODS`` dict each)
+ALGORITHM_MODULES = ("brute", "grid", "corners", "zoom", "fixed_size", "lattice", "sweep")
+#: ε used by "auto" when it falls back to an approximation and no ε was asked for
+DEFAULT_EPSILON = 0.1
+#: "auto" runs the exact discrete-zoom algorithm (O(n² m)) while n² m stays below this
+EXACT_DISCRETE_WORK = 2.5e7
+#: "auto" runs the exact continuous-zoom algorithm (O(n³)) while n stays below this
+EXACT_CONTINUOUS_N = 40
+
+
+@dataclass
+class FrameResult:
+    """The chosen frame and what it gives each user.
+
+    frame: reachable (x, y, z); value: Σ_i w_i s_i at the frame (exact, not the approximation's
+    estimate); satisfaction: (n,) unweighted s_i; guarantee: ε with value ≥ (1 − ε)·optimum
+    (0 for exact methods); seconds: wall time of the algorithm; evaluations: candidate frames
+    the algorithm evaluated.
+    """
+
+    frame: Frame
+    value: float
+    satisfaction: np.ndarray
+    method: str
+    guarantee: float
+    seconds: float
+    evaluations: int
+
+
+@cache
+def methods() -> dict[str, Callable]:
+    """Every available method name → its function, gathered from each module's METHODS."""
+    found: dict[str, Callable] = {}
+    for name in ALGORITHM_MODULES:
+        module_name = f"camplan.frames.{name}"
+        if importlib.util.find_spec(module_name) is None:
+            continue
+        found.update(importlib.import_module(module_name).METHODS)
+    return found
+
+
+def takes_epsilon(function: Callable) -> bool:
+    """Whether an algorithm is an approximation (it takes an ``epsilon`` option)."""
+    return "epsilon" in inspect.signature(function).parameters
+
+
+def choose_method(camera: Camera, n: int, epsilon: float | None) -> str:
+    """What "auto" runs: exact when ε is None or 0 and the exact algorithm's work is small
+    (discrete zoom: "corners" for n² m ≤ EXACT_DISCRETE_WORK; continuous zoom: "vc-ic-ds" for
+    n ≤ EXACT_CONTINUOUS_N); otherwise "lattice-bnb" (continuous zoom) or "sweep" (discrete
+    zoom), the approximations with a guarantee."""
+    available = methods()
+    discrete = camera.zoom_levels is not None
+    if not epsilon:
+        if discrete and n * n * len(camera.zoom_levels) <= EXACT_DISCRETE_WORK \
+                and "corners" in available:
+            return "corners"
+        if not discrete and n <= EXACT_CONTINUOUS_N and "vc-ic-ds" in available:
+            return "vc-ic-ds"
+    return "sweep" if discrete else "lattice-bnb"
+
+
+def _check_weights(weights: np.ndarray | None, n: int) -> np.ndarray | None:
+    if weights is None:
+        return None
+    weights = np.asarray(weights, dtype=float)
+    if weights.shape != (n,):
+        raise StudyError(f"expected {n} weights, got shape {weights.shape}", field="weights")
+    if not np.all(np.isfinite(weights)) or np.any(weights < 0):
+        raise StudyError("must be finite and ≥ 0", field="weights")
+    return weights
+
+
+def select(requests: Requests, camera: Camera, metric: str = "giom", method: str = "auto",
+           epsilon: float | None = None, b: float = 1.0,
+           weights: np.ndarray | None = None) -> FrameResult:
+    """The frame that maximises Σ_i w_i s_i(r_i, c) over the camera's reachable frames.
+
+    method: a name from `methods()` or "auto"; epsilon: the approximation bound asked of an
+    approximate method (value ≥ (1 − ε)·optimum), ignored by exact ones; b: the resolution
+    exponent of GIOM and CRR; weights: (n,) w_i ≥ 0, default ones.
+    """
+    if metric not in METRICS:
+        raise StudyError(f"unknown metric {metric!r}; choose one of {', '.join(METRICS)}",
+                         field="metric")
+    if len(requests) == 0:
+        raise StudyError("no requests", field="requests")
+    if epsilon is not None and not 0.0 <= epsilon < 1.0:
+        raise StudyError(f"must be in [0, 1), got {epsilon}", field="epsilon")
+    weights = _check_weights(weights, len(requests))
+    name = choose_method(camera, len(requests), epsilon) if method == "auto" else method
+    available = methods()
+    if name not in available:
+        raise StudyError(f"unknown method {name!r}; choose auto or one of "
+                         f"{', '.join(sorted(available))}", field="method")
+    function = available[name]
+    options = {}
+    if takes_epsilon(function):
+        options["epsilon"] = DEFAULT_EPSILON if not epsilon else epsilon
+    start = time.perf_counter()
+    solution = function(requests, camera, metric=metric, b=b, weights=weights, **options)
+    seconds = time.perf_counter() - start
+    frame = Frame(*map(float, solution.frame))
+    per_request = satisfaction(requests, np.array([frame]), metric=metric, b=b,
+                               aspect=camera.aspect)[0]
+    return FrameResult(frame=frame, value=float(solution.value), satisfaction=per_request,
+                       method=name, guarantee=float(solution.guarantee), seconds=seconds,
+                       evaluations=int(solution.evaluations))
