@@ -20,7 +20,7 @@ from functools import cache
 import numpy as np
 
 from camplan.errors import StudyError
-from camplan.frames.metrics import METRICS, satisfaction
+from camplan.frames.metrics import check_metric, check_weights, satisfaction
 from camplan.frames.model import Camera, Frame, Requests
 
 __all__ = ["DEFAULT_EPSILON", "FrameResult", "choose_method", "methods", "select"]
@@ -74,28 +74,17 @@ def takes_epsilon(function: Callable) -> bool:
 def choose_method(camera: Camera, n: int, epsilon: float | None) -> str:
     """What "auto" runs: exact when ε is None or 0 and the exact algorithm's work is small
     (discrete zoom: "corners" for n² m ≤ EXACT_DISCRETE_WORK; continuous zoom: "vc-ic-ds" for
-    n ≤ EXACT_CONTINUOUS_N); otherwise "lattice-bnb" (continuous zoom) or "sweep" (discrete
-    zoom), the approximations with a guarantee."""
+    n ≤ EXACT_CONTINUOUS_N); otherwise "lattice" with FBS evaluation (continuous zoom) or
+    "sweep" (discrete zoom), the approximations with a guarantee."""
     available = methods()
-    discrete = camera.zoom_levels is not None
+    discrete = camera.discrete
     if not epsilon:
         if discrete and n * n * len(camera.zoom_levels) <= EXACT_DISCRETE_WORK \
                 and "corners" in available:
             return "corners"
         if not discrete and n <= EXACT_CONTINUOUS_N and "vc-ic-ds" in available:
             return "vc-ic-ds"
-    return "sweep" if discrete else "lattice-bnb"
-
-
-def _check_weights(weights: np.ndarray | None, n: int) -> np.ndarray | None:
-    if weights is None:
-        return None
-    weights = np.asarray(weights, dtype=float)
-    if weights.shape != (n,):
-        raise StudyError(f"expected {n} weights, got shape {weights.shape}", field="weights")
-    if not np.all(np.isfinite(weights)) or np.any(weights < 0):
-        raise StudyError("must be finite and ≥ 0", field="weights")
-    return weights
+    return "sweep" if discrete else "lattice"
 
 
 def select(requests: Requests, camera: Camera, metric: str = "giom", method: str = "auto",
@@ -107,14 +96,10 @@ def select(requests: Requests, camera: Camera, metric: str = "giom", method: str
     approximate method (value ≥ (1 − ε)·optimum), ignored by exact ones; b: the resolution
     exponent of GIOM and CRR; weights: (n,) w_i ≥ 0, default ones.
     """
-    if metric not in METRICS:
-        raise StudyError(f"unknown metric {metric!r}; choose one of {', '.join(METRICS)}",
-                         field="metric")
-    if len(requests) == 0:
-        raise StudyError("no requests", field="requests")
+    b = check_metric(metric, b)
     if epsilon is not None and not 0.0 <= epsilon < 1.0:
         raise StudyError(f"must be in [0, 1), got {epsilon}", field="epsilon")
-    weights = _check_weights(weights, len(requests))
+    weights = None if weights is None else check_weights(weights, len(requests))
     name = choose_method(camera, len(requests), epsilon) if method == "auto" else method
     available = methods()
     if name not in available:
