@@ -33,7 +33,7 @@ import numpy as np
 
 from camplan.errors import StudyError
 from camplan.frames.lattice import build_lattice, layer_values, value_exponent
-from camplan.frames.metrics import check_weights, resolution_form, total
+from camplan.frames.metrics import check_weights, discount, resolution_form, total
 from camplan.frames.model import Camera, Frame, Requests, Solution
 
 __all__ = ["DistributedSolution", "distributed", "line_maximum"]
@@ -86,12 +86,12 @@ def _lines_task(requests, k_levels, levels, xs_per_level, tilt, aspect):
     return best
 
 
-def _layers_task(requests, xs, ys, layers, metric, b, weights, aspect):
+def _layers_task(requests, camera, xs, ys, layers, metric, b, weights):
     """One client's work (lattice split): (value, flat index) of the best node per layer."""
     out = []
     for z in layers:
-        values = layer_values(requests, xs, ys, float(z), metric=metric, b=b, weights=weights,
-                              aspect=aspect)
+        values = layer_values(requests, camera, xs, ys, float(z), metric=metric, b=b,
+                              weights=weights)
         flat = int(np.argmax(values))
         out.append((float(values.flat[flat]), flat))
     return out
@@ -135,8 +135,7 @@ def _exact_split(requests, camera, metric, b, weights, executor, timeout):
         raise StudyError("the exact split needs iom, giom or crr", field="metric")
     k, z_eff, b_eff = resolution_form(requests, metric, b, weights, camera.aspect)
     levels = np.asarray(camera.zoom_levels)
-    ratio = np.minimum(z_eff[None, :] / levels[:, None], 1.0)
-    k_levels = k * (ratio ** b_eff if math.isfinite(b_eff) else (ratio >= 1.0))
+    k_levels = k * discount(z_eff[None, :], levels[:, None], b_eff)  # (m, n)
     half_w = 0.5 * camera.aspect[0] * levels
     n = len(requests)
     tasks = []
@@ -167,11 +166,11 @@ def _lattice_split(requests, camera, metric, b, weights, executor, clients, epsi
     grid = build_lattice(camera, epsilon, beta)
     layers = grid.levels[::-1]  # the serial lattice's order: descending z
     owners = [list(range(i, len(layers), clients)) for i in range(clients)]
-    tasks = [(_layers_task, (requests, grid.xs, grid.ys, layers[idx], metric, b, weights,
-                             camera.aspect)) for idx in owners]
+    tasks = [(_layers_task, (requests, camera, grid.xs, grid.ys, layers[idx], metric, b,
+                             weights)) for idx in owners]
     reports = _gather(tasks, executor, timeout)
-    virtual = _layers_task(requests, grid.xs, grid.ys, [grid.virtual], metric, b, weights,
-                           camera.aspect)[0][0]
+    virtual = _layers_task(requests, camera, grid.xs, grid.ys, [grid.virtual], metric, b,
+                           weights)[0][0]
     per_layer: dict[int, tuple[float, int]] = {}
     for idx, report in zip(owners, reports, strict=True):
         if report is not None:

@@ -36,10 +36,12 @@ from scipy.ndimage import maximum_filter
 
 from camplan import interrupt
 from camplan.errors import StudyError
-from camplan.frames.metrics import check_metric, check_weights, resolution_form, total
+from camplan.frames.grid import grid_values
+from camplan.frames.metrics import check_metric, check_weights, total
 from camplan.frames.model import Camera, Frame, Requests, Solution
 
-__all__ = ["METHODS", "Lattice", "build_lattice", "lattice", "lattice_bnb", "layer_values"]
+__all__ = ["METHODS", "Lattice", "build_lattice", "lattice", "lattice_bnb", "layer_values",
+           "value_exponent"]
 
 #: relative slack of the pruning test, so rounding never deletes a node that ties
 _PRUNE_SLACK = 1e-9
@@ -91,64 +93,26 @@ def build_lattice(camera: Camera, epsilon: float, beta: float) -> Lattice:
     return Lattice(xs, ys, levels, z_max + dz, dz, beta, bound)
 
 
-def fbs_layer(requests: Requests, k: np.ndarray, xs: np.ndarray, ys: np.ndarray, z: float,
-              aspect) -> np.ndarray:
-    """Σ_i k_i·A(r_i ∩ c) for every lattice centre (xs × ys) at size z → (P, Q), by the
-    functional box sum (000 §3.3.3): A(q ∩ r) is a signed sum over the 4 query corners (a, b)
-    of origin-anchored sums A((−∞, a] × (−∞, b] ∩ r), and each of those is a signed sum over
-    the 4 request corners (p, q) of (a − p)(b − q)[p ≤ a][q ≤ b] — dominance sums of the point
-    values k, kq, kp, kpq, read off a 2-D prefix sum on the lattice."""
-    cx, cy = 0.5 * (xs[0] + xs[-1]), 0.5 * (ys[0] + ys[-1])  # small coordinates, less rounding
-    half_w, half_h = 0.5 * aspect[0] * z, 0.5 * aspect[1] * z
-    x0, x1 = requests.x0 - cx, requests.x1 - cx
-    y0, y1 = requests.y0 - cy, requests.y1 - cy
-    p = np.concatenate([x0, x1, x0, x1])
-    q = np.concatenate([y0, y0, y1, y1])
-    coef = np.concatenate([k, -k, -k, k])
-    out = np.zeros((len(xs), len(ys)))
-    for ax, sx in ((xs - cx + half_w, 1.0), (xs - cx - half_w, -1.0)):
-        for by, sy in ((ys - cy + half_h, 1.0), (ys - cy - half_h, -1.0)):
-            out += sx * sy * _oifbs(p, q, coef, ax, by)
-    return out
-
-
-def _oifbs(p, q, coef, ax, by) -> np.ndarray:
-    """Σ_j coef_j (a − p_j)(b − q_j)[p_j ≤ a][q_j ≤ b] on the grid ax × by (both sorted)."""
-    ia = np.searchsorted(ax, p, side="left")
-    ib = np.searchsorted(by, q, side="left")
-    keep = (ia < len(ax)) & (ib < len(by))
-    flat = ia[keep] * len(by) + ib[keep]
-    size = len(ax) * len(by)
-    c, pk, qk = coef[keep], p[keep], q[keep]
-
-    def dominance(values):
-        table = np.bincount(flat, values, size).reshape(len(ax), len(by))
-        return table.cumsum(0).cumsum(1)
-
-    a, b = ax[:, None], by[None, :]
-    return (a * b * dominance(c) - a * dominance(c * qk) - b * dominance(c * pk)
-            + dominance(c * pk * qk))
-
-
-def layer_values(requests: Requests, xs: np.ndarray, ys: np.ndarray, z: float, *,
-                 metric: str, b: float, weights: np.ndarray | None, aspect,
+def layer_values(requests: Requests, camera: Camera, xs: np.ndarray, ys: np.ndarray,
+                 z: float, *, metric: str, b: float, weights: np.ndarray | None,
                  evaluation: str = "fbs", mask: np.ndarray | None = None) -> np.ndarray:
-    """s(x, y, z) = Σ_i w_i s_i for the lattice centres xs × ys at size z → (P, Q); with
-    ``mask`` (direct evaluation only) the other entries are left at −inf."""
-    if evaluation == "fbs" and metric != "iou":
-        k, z_eff, b_eff = resolution_form(requests, metric, b, weights, aspect)
-        ratio = np.minimum(z_eff / z, 1.0)
-        k_z = k * (ratio ** b_eff if math.isfinite(b_eff) else (ratio >= 1.0))
-        return fbs_layer(requests, k_z, xs, ys, z, aspect)
+    """s(x, y, z) = Σ_i w_i s_i for the lattice centres xs × ys at size z → (P, Q).
+
+    "fbs": the functional box sum reduced to dominance sums on the lattice
+    (`camplan.frames.grid.grid_values`, O(n + PQ)); "direct": `total` at every centre, or with
+    ``mask`` only at the chosen ones (the others are −inf). IoU is always evaluated directly.
+    """
     if evaluation not in ("fbs", "direct"):
         raise StudyError(f"unknown evaluation {evaluation!r} (fbs or direct)",
                          field="evaluation")
+    if evaluation == "fbs" and metric != "iou":
+        return grid_values(requests, camera, xs, ys, z, metric=metric, b=b, weights=weights)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     chosen = np.ones(gx.shape, bool) if mask is None else mask
     frames = np.column_stack([gx[chosen], gy[chosen], np.full(chosen.sum(), z)])
     out = np.full(gx.shape, -np.inf)
     if len(frames):
-        out[chosen] = total(requests, frames, metric, b, weights, aspect)
+        out[chosen] = total(requests, frames, metric, b, weights, camera.aspect)
     return out
 
 
@@ -189,8 +153,8 @@ def _search(requests: Requests, camera: Camera, *, metric: str, b: float,
         count = int(alive.sum())
         if count == 0:
             continue
-        values = layer_values(requests, grid.xs, grid.ys, z, metric=metric, b=b,
-                              weights=weights, aspect=camera.aspect, evaluation=evaluation,
+        values = layer_values(requests, camera, grid.xs, grid.ys, z, metric=metric, b=b,
+                              weights=weights, evaluation=evaluation,
                               mask=None if evaluation == "fbs" else alive)
         values = np.where(alive, values, -np.inf)
         evaluations += count
