@@ -6,11 +6,12 @@ serial reference). The server picks the best report with a fixed tie-break, so t
 bit-identical to the serial one on any number of workers.
 
 - Discrete zoom, exact — 001 §4.3: client i owns request i. For every zoom level it takes the
-  four vertical lines through the virtual corners of its own request (frame edge on a request
-  edge, x = x0_i ± W/2, x1_i ± W/2, clipped to the pan range) and maximises s exactly along
-  each line: s(x, ·, z) is piecewise linear in y, so its maximum is at a breakpoint, and a
-  sort plus prefix sums evaluates all 4n breakpoints in O(n log n). The server adds the two
-  pan-boundary lines. By the virtual-corner lemma (001 Lemma 1) the best line is optimal.
+  vertical lines through the virtual corners of its own request (the frame's left edge on the
+  request's left edge, x = x0_i + W/2, or right on right, x1_i − W/2, and the pan-range ends:
+  `camplan.frames._plateau.centre_candidates`) and maximises s exactly along each line:
+  s(x, ·, z) is piecewise linear in y, so its maximum is at a kink, and a sort plus prefix
+  sums evaluates all of them in O(n log n). By the virtual-corner lemma (001 Lemma 1) the best
+  line is optimal.
 - Continuous zoom, ε-approximate — 000 §3.3.4: client i searches the sub-lattice of zoom
   layers r ≡ i (mod clients) of the `lattice` lattice; the server searches the virtual layer.
 
@@ -32,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 
 from camplan.errors import StudyError
+from camplan.frames._plateau import centre_candidates
 from camplan.frames.lattice import build_lattice, layer_values, value_exponent
 from camplan.frames.metrics import check_weights, discount, resolution_form, total
 from camplan.frames.model import Camera, Frame, Requests, Solution
@@ -54,7 +56,9 @@ class DistributedSolution(NamedTuple):
 def line_maximum(requests: Requests, k: np.ndarray, x: float, z: float, tilt, aspect
                  ) -> tuple[float, float]:
     """max over y in the tilt range of Σ_i k_i A(r_i ∩ c(x, y, z)) → (value, y), exactly:
-    the function is piecewise linear in y with breakpoints y0_i ± H/2, y1_i ± H/2."""
+    the function is piecewise linear in y, so its maximum is at a concave kink or a range end
+    (`camplan.frames._plateau.centre_candidates`); prefix sums over the 4n ramp starts
+    y0_i ± H/2, y1_i ± H/2 evaluate it at all of them in O(n log n)."""
     half_w, half_h = 0.5 * aspect[0] * z, 0.5 * aspect[1] * z
     ox = np.clip(np.minimum(x + half_w, requests.x1) - np.maximum(x - half_w, requests.x0),
                  0.0, None)
@@ -68,7 +72,7 @@ def line_maximum(requests: Requests, k: np.ndarray, x: float, z: float, tilt, as
     order = np.argsort(points, kind="stable")
     points, coef = points[order], coef[order]
     slope, offset = np.cumsum(coef), np.cumsum(coef * points)
-    candidates = np.unique(np.clip(np.concatenate([points, tilt]), tilt[0], tilt[1]))
+    candidates = centre_candidates(y0, y1, half_h, tilt)
     index = np.searchsorted(points, candidates, side="right") - 1
     values = np.where(index >= 0, candidates * slope[index] - offset[index], 0.0)
     best = int(np.argmax(values))
@@ -113,10 +117,6 @@ def _gather(tasks: list[tuple[Callable, tuple]], executor, timeout):
     return results
 
 
-def _clip_lines(xs: np.ndarray, pan) -> np.ndarray:
-    return np.unique(np.clip(xs, pan[0], pan[1]))
-
-
 def distributed(requests: Requests, camera: Camera, *, metric: str = "giom", b: float = 1.0,
                 weights: np.ndarray | None = None, executor: cf.Executor | None = None,
                 clients: int | None = None, epsilon: float = 0.1,
@@ -140,14 +140,12 @@ def _exact_split(requests, camera, metric, b, weights, executor, timeout):
     n = len(requests)
     tasks = []
     for i in range(n):
-        edges = np.array([requests.x0[i], requests.x1[i]])
-        lines = [_clip_lines(np.concatenate([edges - h, edges + h]), camera.pan) for h in half_w]
+        lines = [centre_candidates(requests.x0[i:i + 1], requests.x1[i:i + 1], h, camera.pan)
+                 for h in half_w]
         tasks.append((_lines_task, (requests, k_levels, levels, lines, camera.tilt,
                                     camera.aspect)))
-    boundary = [np.array(camera.pan, dtype=float)] * len(levels)
     reports = _gather(tasks, executor, timeout)
-    server = _lines_task(requests, k_levels, levels, boundary, camera.tilt, camera.aspect)
-    best = server
+    best = (-math.inf, *camera.clip((camera.pan[0], camera.tilt[0], levels[0])))
     for report in reports:  # client order: a fixed tie-break
         if report is not None and report[0] > best[0]:
             best = report
@@ -157,7 +155,7 @@ def _exact_split(requests, camera, metric, b, weights, executor, timeout):
     peak = weights * (requests.u if metric == "crr" else 1.0)
     bound = value + float(peak[list(failed)].sum()) if failed else value
     guarantee = 0.0 if bound <= 0 else 1.0 - value / bound
-    solution = Solution(frame, value, guarantee, int(len(levels) * (4 * n + 2)))
+    solution = Solution(frame, value, guarantee, int(len(levels) * 4 * n))
     return DistributedSolution(solution, n, failed, len(failed) / n, bound)
 
 

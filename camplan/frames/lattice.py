@@ -144,10 +144,10 @@ def _search(requests: Requests, camera: Camera, *, metric: str, b: float,
         alive = np.ones(shape, bool)
         if prune:
             for z_dead, dead in failed:
-                rx = math.floor(camera.aspect[0] * (z_dead - z) / (2 * _step(grid.xs))
-                                    + 1e-9)
-                ry = math.floor(camera.aspect[1] * (z_dead - z) / (2 * _step(grid.ys))
-                                    + 1e-9)
+                rx = min(len(grid.xs), math.floor(
+                    camera.aspect[0] * (z_dead - z) / (2 * _step(grid.xs)) + 1e-9))
+                ry = min(len(grid.ys), math.floor(
+                    camera.aspect[1] * (z_dead - z) / (2 * _step(grid.ys)) + 1e-9))
                 alive &= ~maximum_filter(dead, size=(2 * rx + 1, 2 * ry + 1),
                                          mode="constant", cval=False)
         count = int(alive.sum())

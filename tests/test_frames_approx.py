@@ -1,0 +1,205 @@
+"""Every approximation stays within its guarantee against brute force; the distributed split
+returns the serial frame bit for bit and degrades gracefully (hypothesis instances)."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from camplan.frames import Camera, Requests, total
+from camplan.frames.brute import brute_corners
+from camplan.frames.distributed import distributed, line_maximum
+from camplan.frames.lattice import build_lattice, lattice, lattice_bnb, layer_values
+from camplan.frames.metrics import discount, resolution_form
+
+SLACK = 1e-9
+
+
+@st.composite
+def instances(draw, discrete: bool):
+    """A camera and 1–5 requests, with the degenerate cases of the issue: identical, nested,
+    touching the range boundary, a single request."""
+    z_min = draw(st.floats(1.0, 3.0))
+    z_max = z_min * draw(st.sampled_from([1.0, 1.5, 2.0, 3.0]))
+    width = z_min * draw(st.floats(0.0, 8.0))
+    height = z_min * draw(st.floats(0.0, 6.0))
+    if discrete:
+        levels = tuple(np.linspace(z_min, z_max, draw(st.integers(1, 3))))
+        camera = Camera(pan=(0.0, width), tilt=(0.0, height), zoom_levels=levels)
+    else:
+        camera = Camera(pan=(0.0, width), tilt=(0.0, height), zoom=(z_min, z_max))
+    vx0, vy0, vx1, vy1 = camera.view()
+    n = draw(st.integers(1, 5))
+    frames = []
+    for _ in range(n):
+        z = draw(st.floats(0.3 * z_min, 1.5 * z_max))
+        x = draw(st.floats(vx0, vx1))
+        y = draw(st.floats(vy0, vy1))
+        frames.append([x, y, z])
+    frames = np.array(frames)
+    kind = draw(st.sampled_from(["random", "identical", "nested", "touching"]))
+    if kind == "identical" and n > 1:
+        frames[1:] = frames[0]
+    elif kind == "nested" and n > 1:
+        frames[1] = [frames[0, 0], frames[0, 1], 0.5 * frames[0, 2]]
+    elif kind == "touching":
+        frames[0, 0] = vx0 + 2.0 * frames[0, 2]  # left edge on the field-of-view boundary
+    requests = Requests.from_frames(frames, aspect=camera.aspect)
+    u = np.array(draw(st.lists(st.floats(0.0, 3.0), min_size=n, max_size=n)))
+    requests = Requests(requests.x0, requests.y0, requests.x1, requests.y1, requests.z, u)
+    metric = draw(st.sampled_from(["giom", "iom", "crr", "iou"]))
+    b = draw(st.sampled_from([0.5, 1.0, 2.0]))
+    weights = np.array(draw(st.lists(st.floats(0.0, 2.0), min_size=n, max_size=n)))
+    return requests, camera, metric, b, weights
+
+
+def reference(requests, camera, metric, b, weights) -> float:
+    """The optimum for discrete zoom (virtual corners), a lower bound of it for a range."""
+    return brute_corners(requests, camera, metric=metric, b=b, weights=weights, nz=25).value
+
+
+def check(solution, requests, camera, metric, b, weights, best):
+    assert camera.contains(solution.frame)
+    exact = total(requests, np.array([solution.frame]), metric, b, weights, camera.aspect)[0]
+    assert solution.value == pytest.approx(exact, rel=1e-12, abs=1e-12)
+    assert 0.0 <= solution.guarantee <= 1.0
+    assert solution.value >= (1.0 - solution.guarantee) * best - SLACK * max(1.0, best)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(instances(discrete=False), st.sampled_from([0.2, 0.35, 0.5]))
+def test_lattice_and_bnb_keep_their_guarantee(instance, epsilon):
+    requests, camera, metric, b, weights = instance
+    best = reference(requests, camera, metric, b, weights)
+    plain = lattice(requests, camera, metric=metric, b=b, weights=weights, epsilon=epsilon)
+    pruned = lattice_bnb(requests, camera, metric=metric, b=b, weights=weights,
+                         epsilon=epsilon)
+    for solution in (plain, pruned):
+        check(solution, requests, camera, metric, b, weights, best)
+    # pruning never loses the lattice optimum's guarantee and never evaluates more nodes
+    assert pruned.evaluations <= plain.evaluations
+    if metric != "iou":  # the exact top layer ("corners") restores ε when it exists
+        assert plain.guarantee <= epsilon + 1e-12 or "corners" not in _methods()
+
+
+def _methods():
+    from camplan.frames.api import methods
+
+    return methods()
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(instances(discrete=True))
+def test_distributed_exact_split_is_exact(instance):
+    requests, camera, metric, b, weights = instance
+    if metric == "iou":
+        metric = "giom"
+    best = reference(requests, camera, metric, b, weights)
+    answer = distributed(requests, camera, metric=metric, b=b, weights=weights)
+    check(answer.solution, requests, camera, metric, b, weights, best)
+    assert answer.solution.guarantee == 0.0 and not answer.failed
+    assert answer.solution.value == pytest.approx(best, rel=1e-9, abs=1e-9)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(instances(discrete=False))
+def test_distributed_lattice_split_keeps_its_bound(instance):
+    requests, camera, metric, b, weights = instance
+    best = reference(requests, camera, metric, b, weights)
+    answer = distributed(requests, camera, metric=metric, b=b, weights=weights, clients=3,
+                         epsilon=0.3)
+    check(answer.solution, requests, camera, metric, b, weights, best)
+    assert answer.value_bound >= best - SLACK * max(1.0, best)
+
+
+def test_fbs_layer_equals_direct_evaluation():
+    rng = np.random.default_rng(3)
+    frames = np.column_stack([rng.uniform(0, 50, 40), rng.uniform(0, 30, 40),
+                              rng.uniform(1, 6, 40)])
+    requests = Requests.from_frames(frames)
+    camera = Camera(pan=(0.0, 50.0), tilt=(0.0, 30.0), zoom=(2.0, 5.0))
+    grid = build_lattice(camera, 0.2, 1.0)
+    for metric in ("giom", "iom", "crr"):
+        fbs = layer_values(requests, camera, grid.xs, grid.ys, 3.3, metric=metric, b=1.0,
+                           weights=None, evaluation="fbs")
+        direct = layer_values(requests, camera, grid.xs, grid.ys, 3.3, metric=metric, b=1.0,
+                              weights=None, evaluation="direct")
+        np.testing.assert_allclose(fbs, direct, rtol=1e-9, atol=1e-9)
+
+
+def test_line_maximum_is_the_maximum_along_the_line():
+    rng = np.random.default_rng(4)
+    requests = Requests.from_frames(np.column_stack([rng.uniform(0, 20, 15),
+                                                     rng.uniform(0, 10, 15),
+                                                     rng.uniform(1, 3, 15)]))
+    k, z_eff, b_eff = resolution_form(requests, "iom", 2.0)
+    k = k * discount(z_eff, 2.0, b_eff)
+    value, y = line_maximum(requests, k, 7.0, 2.0, (0.0, 10.0), (4.0, 3.0))
+    ys = np.linspace(0.0, 10.0, 20001)
+    dense = total(requests, np.column_stack([np.full_like(ys, 7.0), ys, np.full_like(ys, 2.0)]),
+                  "iom")
+    assert value >= dense.max() - 1e-12
+    assert value == pytest.approx(total(requests, np.array([[7.0, y, 2.0]]), "iom")[0])
+
+
+RNG = np.random.default_rng(5)
+FRAMES = np.column_stack([RNG.uniform(0, 60, 16), RNG.uniform(0, 40, 16), RNG.uniform(2, 6, 16)])
+REQUESTS = Requests.from_frames(FRAMES)
+DISCRETE = Camera(pan=(0.0, 60.0), tilt=(0.0, 40.0), zoom_levels=(2.0, 3.0, 4.5))
+CONTINUOUS = Camera(pan=(0.0, 60.0), tilt=(0.0, 40.0), zoom=(2.0, 5.0))
+
+
+@pytest.mark.parametrize("camera", [DISCRETE, CONTINUOUS], ids=["exact", "lattice"])
+def test_distributed_is_bit_identical_on_two_workers(camera):
+    serial = distributed(REQUESTS, camera, epsilon=0.25)
+    with cf.ThreadPoolExecutor(2) as pool:
+        threads = distributed(REQUESTS, camera, executor=pool, epsilon=0.25)
+    with cf.ProcessPoolExecutor(2) as pool:
+        processes = distributed(REQUESTS, camera, executor=pool, epsilon=0.25)
+    assert threads.solution == serial.solution == processes.solution
+    assert serial.failed == () and serial.lost_fraction == 0.0
+
+
+class FailingPool(cf.ThreadPoolExecutor):
+    """A real thread pool whose clients number ``dead`` raise (a client dropping out)."""
+
+    def __init__(self, dead):
+        super().__init__(2)
+        self.dead, self.count = set(dead), 0
+
+    def submit(self, function, *args):
+        index, self.count = self.count, self.count + 1
+        if index in self.dead:
+            return super().submit(_fail)
+        return super().submit(function, *args)
+
+
+def _fail():
+    raise ConnectionError("client dropped out")
+
+
+def test_exact_split_degrades_gracefully():
+    full = distributed(REQUESTS, DISCRETE)
+    with FailingPool(range(0, 16, 2)) as pool:
+        half = distributed(REQUESTS, DISCRETE, executor=pool)
+    assert half.failed == tuple(range(0, 16, 2)) and half.lost_fraction == 0.5
+    assert half.solution.value <= full.solution.value
+    assert half.value_bound >= full.solution.value  # the bound holds the true optimum
+    assert half.solution.guarantee == pytest.approx(1 - half.solution.value / half.value_bound)
+
+
+def test_lattice_split_degrades_gracefully():
+    full = distributed(REQUESTS, CONTINUOUS, clients=8, epsilon=0.2)
+    with FailingPool([3]) as pool:
+        one = distributed(REQUESTS, CONTINUOUS, executor=pool, clients=8, epsilon=0.2)
+    with FailingPool(range(1, 8)) as pool:
+        alone = distributed(REQUESTS, CONTINUOUS, executor=pool, clients=8, epsilon=0.2)
+    assert one.failed == (3,) and alone.failed == tuple(range(1, 8))
+    assert 0 < one.lost_fraction < alone.lost_fraction < 1
+    assert full.solution.guarantee <= one.solution.guarantee <= alone.solution.guarantee < 1
+    for answer in (one, alone):
+        assert answer.value_bound >= full.solution.value
