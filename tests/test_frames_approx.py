@@ -4,17 +4,19 @@ returns the serial frame bit for bit and degrades gracefully (hypothesis instanc
 from __future__ import annotations
 
 import concurrent.futures as cf
+import itertools
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from camplan.frames import Camera, Requests, total
+from camplan.frames import Camera, Requests, satisfaction, total
 from camplan.frames.brute import brute_corners
 from camplan.frames.distributed import distributed, line_maximum
 from camplan.frames.lattice import build_lattice, lattice, lattice_bnb, layer_values
 from camplan.frames.metrics import discount, resolution_form
+from camplan.frames.multi import candidates, coverage, multi_exact, multi_greedy
 
 SLACK = 1e-9
 
@@ -203,3 +205,43 @@ def test_lattice_split_degrades_gracefully():
     assert full.solution.guarantee <= one.solution.guarantee <= alone.solution.guarantee < 1
     for answer in (one, alone):
         assert answer.value_bound >= full.solution.value
+
+
+@st.composite
+def small_discrete(draw):
+    requests, camera, metric, b, weights = draw(instances(discrete=True))
+    if metric == "iou":
+        metric = "giom"
+    return requests, camera, metric, b, weights, draw(st.integers(1, 3))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(small_discrete())
+def test_p_frames_exact_and_greedy(instance):
+    requests, camera, metric, b, weights, p = instance
+    exact = multi_exact(requests, camera, p, metric=metric, b=b, weights=weights)
+    greedy = multi_greedy(requests, camera, p, metric=metric, b=b, weights=weights)
+    assert len(exact.frames) == len(greedy.frames) == p
+    assert all(camera.contains(f) for f in exact.frames + greedy.frames)
+    assert exact.value == pytest.approx(coverage(requests, exact.frames, metric, b, weights))
+    frames, _ = candidates(requests, camera, metric, b, 0.5)
+    s = satisfaction(requests, frames, metric, b, camera.aspect)
+    subsets = itertools.combinations(range(len(frames)), min(p, len(frames)))
+    best_on_candidates = max(float(s[list(c)].max(axis=0) @ weights)
+                             for c in itertools.islice(subsets, 20000))
+    assert exact.value >= best_on_candidates - 1e-9
+    assert greedy.value >= (1 - greedy.guarantee) * best_on_candidates - 1e-9
+    assert greedy.value <= exact.value + 1e-9
+    if p == 1:
+        single = brute_corners(requests, camera, metric=metric, b=b, weights=weights)
+        assert exact.value == pytest.approx(single.value, rel=1e-9, abs=1e-12)
+
+
+def test_two_frames_serve_two_far_groups():
+    camera = Camera(pan=(0.0, 60.0), tilt=(0.0, 40.0), zoom=(2.0, 6.0))
+    requests = Requests.from_frames([[5, 5, 2], [6, 5, 2.2], [55, 35, 2], [54, 36, 2.5]])
+    one = multi_greedy(requests, camera, 1, epsilon=0.2)
+    two = multi_greedy(requests, camera, 2, epsilon=0.2)
+    assert two.value > 1.5 * one.value
+    per_user = satisfaction(requests, np.array(two.frames)).max(axis=0)
+    assert np.all(per_user > 0.5)
