@@ -17,6 +17,7 @@ from camplan.frames.distributed import distributed, line_maximum
 from camplan.frames.lattice import build_lattice, lattice, lattice_bnb, layer_values
 from camplan.frames.metrics import discount, resolution_form
 from camplan.frames.multi import candidates, coverage, multi_exact, multi_greedy
+from camplan.frames.sweep import max_covered_point, sweep
 
 SLACK = 1e-9
 
@@ -245,3 +246,28 @@ def test_two_frames_serve_two_far_groups():
     assert two.value > 1.5 * one.value
     per_user = satisfaction(requests, np.array(two.frames)).max(axis=0)
     assert np.all(per_user > 0.5)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(instances(discrete=True), st.sampled_from([0.4, 0.6]))
+def test_sweep_keeps_its_guarantee(instance, epsilon):
+    requests, camera, metric, b, weights = instance
+    if metric == "iou":
+        metric = "iom"
+    best = reference(requests, camera, metric, b, weights)
+    solution = sweep(requests, camera, metric=metric, b=b, weights=weights, epsilon=epsilon)
+    check(solution, requests, camera, metric, b, weights, best)
+
+
+def test_max_covered_point_against_a_dense_count():
+    rng = np.random.default_rng(6)
+    x0, y0 = rng.uniform(0, 10, (2, 40))
+    x1, y1 = x0 + rng.uniform(0.5, 4, 40), y0 + rng.uniform(0.5, 4, 40)
+    w = rng.uniform(0.1, 1.0, 40)
+    value, x, y = max_covered_point(x0, x1, y0, y1, w)
+    inside = (x0 <= x) & (x <= x1) & (y0 <= y) & (y <= y1)
+    assert value == pytest.approx(w[inside].sum())
+    gx, gy = np.meshgrid(np.linspace(0, 14, 281), np.linspace(0, 14, 281), indexing="ij")
+    dense = ((x0 <= gx[..., None]) & (gx[..., None] <= x1) & (y0 <= gy[..., None])
+             & (gy[..., None] <= y1)) @ w
+    assert value >= dense.max() - 1e-12
