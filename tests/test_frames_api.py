@@ -15,7 +15,8 @@ REQUESTS = Requests.from_frames([[20, 30, 5], [22, 31, 6], [70, 20, 4], [50, 40,
 
 
 def test_every_module_method_is_found():
-    assert {"lattice", "lattice-bnb"} <= set(methods())
+    assert {"lattice", "lattice-bnb", "sweep", "brute", "brute-corners", "grid", "corners",
+            "bvc", "vc-ic", "vc-ic-ds"} <= set(methods())
 
 
 @pytest.mark.parametrize("method", ["lattice", "lattice-bnb"])
@@ -34,6 +35,10 @@ def test_auto_picks_by_zoom_kind_and_size():
     assert choose_method(CONTINUOUS, 10_000, None) == "lattice"
     assert choose_method(CONTINUOUS, 10, 0.2) == "lattice"
     assert choose_method(DISCRETE, 10_000, 0.1) == "sweep"
+    assert choose_method(DISCRETE, 100, None) == "corners"
+    assert choose_method(CONTINUOUS, 20, None) == "vc-ic-ds"
+    assert choose_method(CONTINUOUS, 20, None, "giom", 0.5) == "lattice"
+    assert choose_method(DISCRETE, 20, None, "iou") == "brute-corners"
     result = select(REQUESTS, CONTINUOUS, epsilon=0.2)
     assert result.method == "lattice" and result.guarantee <= 0.2 + 1e-12
 
@@ -55,3 +60,10 @@ def test_bad_arguments_are_one_line_errors(kwargs, field):
 def test_lattice_refuses_discrete_zoom():
     with pytest.raises(StudyError, match="continuous zoom"):
         select(REQUESTS, DISCRETE, method="lattice", epsilon=0.1)
+
+
+def test_auto_exact_matches_the_exact_method():
+    auto = select(REQUESTS, DISCRETE)
+    assert auto.method == "corners" and auto.guarantee == 0.0
+    reference = select(REQUESTS, DISCRETE, method="brute-corners")
+    assert auto.value == pytest.approx(reference.value, rel=1e-9)

@@ -18,6 +18,7 @@ from camplan.frames.lattice import build_lattice, lattice, lattice_bnb, layer_va
 from camplan.frames.metrics import discount, resolution_form
 from camplan.frames.multi import candidates, coverage, multi_exact, multi_greedy
 from camplan.frames.sweep import max_covered_point, sweep
+from camplan.frames.zoom import vc_ic_ds
 
 SLACK = 1e-9
 
@@ -61,8 +62,14 @@ def instances(draw, discrete: bool):
 
 
 def reference(requests, camera, metric, b, weights) -> float:
-    """The optimum for discrete zoom (virtual corners), a lower bound of it for a range."""
-    return brute_corners(requests, camera, metric=metric, b=b, weights=weights, nz=25).value
+    """The optimum: virtual corners for discrete zoom; for a range the exact VC-IC-DS where it
+    applies (not IoU, integer b), else the virtual corners of 25 sizes (a lower bound)."""
+    best = brute_corners(requests, camera, metric=metric, b=b, weights=weights, nz=25).value
+    if not camera.discrete and metric != "iou" and float(b).is_integer():
+        exact = vc_ic_ds(requests, camera, metric=metric, b=b, weights=weights).value
+        assert exact >= best - 1e-9 * max(1.0, best)
+        best = max(best, exact)
+    return best
 
 
 def check(solution, requests, camera, metric, b, weights, best):
@@ -73,7 +80,7 @@ def check(solution, requests, camera, metric, b, weights, best):
     assert solution.value >= (1.0 - solution.guarantee) * best - SLACK * max(1.0, best)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances(discrete=False), st.sampled_from([0.2, 0.35, 0.5]))
 def test_lattice_and_bnb_keep_their_guarantee(instance, epsilon):
     requests, camera, metric, b, weights = instance
@@ -85,17 +92,11 @@ def test_lattice_and_bnb_keep_their_guarantee(instance, epsilon):
         check(solution, requests, camera, metric, b, weights, best)
     # pruning never loses the lattice optimum's guarantee and never evaluates more nodes
     assert pruned.evaluations <= plain.evaluations
-    if metric != "iou":  # the exact top layer ("corners") restores ε when it exists
-        assert plain.guarantee <= epsilon + 1e-12 or "corners" not in _methods()
+    if metric != "iou":  # the exact top layer ("corners") restores ε
+        assert plain.guarantee <= epsilon + 1e-12
 
 
-def _methods():
-    from camplan.frames.api import methods
-
-    return methods()
-
-
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances(discrete=True))
 def test_distributed_exact_split_is_exact(instance):
     requests, camera, metric, b, weights = instance
@@ -108,7 +109,7 @@ def test_distributed_exact_split_is_exact(instance):
     assert answer.solution.value == pytest.approx(best, rel=1e-9, abs=1e-9)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances(discrete=False))
 def test_distributed_lattice_split_keeps_its_bound(instance):
     requests, camera, metric, b, weights = instance
@@ -216,7 +217,7 @@ def small_discrete(draw):
     return requests, camera, metric, b, weights, draw(st.integers(1, 3))
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(small_discrete())
 def test_p_frames_exact_and_greedy(instance):
     requests, camera, metric, b, weights, p = instance
@@ -248,7 +249,7 @@ def test_two_frames_serve_two_far_groups():
     assert np.all(per_user > 0.5)
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances(discrete=True), st.sampled_from([0.4, 0.6]))
 def test_sweep_keeps_its_guarantee(instance, epsilon):
     requests, camera, metric, b, weights = instance

@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import inspect
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -71,20 +72,30 @@ def takes_epsilon(function: Callable) -> bool:
     return "epsilon" in inspect.signature(function).parameters
 
 
-def choose_method(camera: Camera, n: int, epsilon: float | None) -> str:
-    """What "auto" runs: exact when ε is None or 0 and the exact algorithm's work is small
-    (discrete zoom: "corners" for n² m ≤ EXACT_DISCRETE_WORK; continuous zoom: "vc-ic-ds" for
-    n ≤ EXACT_CONTINUOUS_N); otherwise "lattice" with FBS evaluation (continuous zoom) or
-    "sweep" (discrete zoom), the approximations with a guarantee."""
+def choose_method(camera: Camera, n: int, epsilon: float | None, metric: str = "giom",
+                  b: float = 1.0) -> str:
+    """What "auto" runs.
+
+    Exact when ε is None or 0 and the exact algorithm's work is small: discrete zoom
+    "corners" (O(n² m), n² m ≤ EXACT_DISCRETE_WORK; IoU: "brute-corners", O(n³ m)); a zoom
+    range "vc-ic-ds" (O(n³), n ≤ EXACT_CONTINUOUS_N, metrics with an integer b). Otherwise the
+    approximation with a guarantee: "lattice" with FBS evaluation for a zoom range, "sweep"
+    for discrete zoom.
+    """
     available = methods()
-    discrete = camera.discrete
+    m = len(camera.zoom_levels) if camera.discrete else 1
+    integer_b = math.isinf(b) or float(b).is_integer()
     if not epsilon:
-        if discrete and n * n * len(camera.zoom_levels) <= EXACT_DISCRETE_WORK \
-                and "corners" in available:
+        if camera.discrete and metric == "iou" and n ** 3 * m <= EXACT_DISCRETE_WORK:
+            return "brute-corners"
+        if camera.discrete and metric != "iou" and n * n * m <= EXACT_DISCRETE_WORK:
             return "corners"
-        if not discrete and n <= EXACT_CONTINUOUS_N and "vc-ic-ds" in available:
+        if not camera.discrete and metric != "iou" and integer_b and n <= EXACT_CONTINUOUS_N \
+                and "vc-ic-ds" in available:
             return "vc-ic-ds"
-    return "sweep" if discrete else "lattice"
+    if camera.discrete:
+        return "brute-corners" if metric == "iou" else "sweep"
+    return "lattice"
 
 
 def select(requests: Requests, camera: Camera, metric: str = "giom", method: str = "auto",
@@ -100,7 +111,8 @@ def select(requests: Requests, camera: Camera, metric: str = "giom", method: str
     if epsilon is not None and not 0.0 <= epsilon < 1.0:
         raise StudyError(f"must be in [0, 1), got {epsilon}", field="epsilon")
     weights = None if weights is None else check_weights(weights, len(requests))
-    name = choose_method(camera, len(requests), epsilon) if method == "auto" else method
+    name = (choose_method(camera, len(requests), epsilon, metric, b) if method == "auto"
+            else method)
     available = methods()
     if name not in available:
         raise StudyError(f"unknown method {name!r}; choose auto or one of "
