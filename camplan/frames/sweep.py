@@ -125,8 +125,13 @@ def max_covered_point(xl, xr, yl, yr, w) -> tuple[float, float, float]:
 
 
 def sweep(requests: Requests, camera: Camera, *, metric: str = "giom", b: float = 1.0,
-          weights: np.ndarray | None = None, epsilon: float = 0.1) -> Solution:
-    """Best frame per zoom level by the weighted-rectangle sweep (002 §3), ε-approximate."""
+          weights: np.ndarray | None = None, epsilon: float = 0.1,
+          slices: int | None = None) -> Solution:
+    """Best frame per zoom level by the weighted-rectangle sweep (002 §3), ε-approximate.
+
+    slices: a fixed number M ≥ 2 of staircase levels per axis instead of the count ε needs
+    (002 §5 ran M = 3); the guarantee returned is then the bound those levels prove.
+    """
     if not camera.discrete:
         raise StudyError("the sweep works on fixed frame sizes; give zoom_levels (or use "
                          "lattice for a zoom range)", field="camera.zoom")
@@ -138,6 +143,12 @@ def sweep(requests: Requests, camera: Camera, *, metric: str = "giom", b: float 
     eps_s, tail = 0.5 * epsilon, epsilon / 50.0
     growth = (1.0 - eps_s) ** -0.5
     count = math.ceil(math.log(1.0 / tail) / math.log(growth)) + 1
+    if slices is not None:
+        if int(slices) != slices or slices < 2:
+            raise StudyError(f"must be an integer >= 2, got {slices}", field="slices")
+        count = int(slices)
+        growth = (1.0 / tail) ** (1.0 / (count - 1))
+        eps_s = 1.0 - growth ** -2.0
     levels = np.unique(np.minimum(tail * growth ** np.arange(count), 1.0))
     k, z_eff, b_eff = resolution_form(requests, metric, b, weights, camera.aspect)
     best_value, best_frame, bound, rectangles = -math.inf, None, 0.0, 0
