@@ -1,0 +1,232 @@
+"""Frame selection timings on the seeds' generator, beside the seeds' published figures.
+
+Setting of 000 §3.3.5: centre box w = h = 500, zoom range [40, 80] (continuous, "m = ∞") or
+m = 1 (z = 60) and m = 10 levels over [40, 80]; requests from the four-seeds-of-interest
+generator (`camplan.frames.generator`), sizes z in [20, 80]. Every time is the mean over
+``--instances`` generator seeds (the seeds averaged 5–10 runs) of the least of 3 runs per
+instance (one run when it takes over a second); an algorithm whose run took
+longer than ``--budget`` seconds is not run at larger n. Numba kernels are compiled before
+timing. Writes ``results/frames.md``.
+
+    python benchmarks/frames.py [--sizes 10,30,100,300,1000,3000,10000] [--instances 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import os
+
+import numpy as np
+from _report import markdown_table, timed, write_result
+
+from camplan.frames import Camera
+from camplan.frames.api import methods
+from camplan.frames.distributed import distributed
+from camplan.frames.generator import generate
+
+PAN = TILT = (0.0, 500.0)
+SIZE = (20.0, 80.0)
+CAMERAS = {
+    "m = 1": Camera(pan=PAN, tilt=TILT, zoom_levels=(60.0,)),
+    "m = 10": Camera(pan=PAN, tilt=TILT, zoom_levels=tuple(np.linspace(40.0, 80.0, 10))),
+    "m = ∞": Camera(pan=PAN, tilt=TILT, zoom=(40.0, 80.0)),
+}
+EPS = 0.1
+
+
+def _distributed(requests, camera, **options):
+    return distributed(requests, camera, **options).solution
+
+
+ALGORITHMS = {  # name → (camera kinds, function, options)
+    "corners (exact, O(n² m))": ("discrete", "corners", {}),
+    "brute-corners (exact, O(n³ m))": ("discrete", "brute-corners", {}),
+    "grid 101² (summed-area)": ("discrete", "grid", {}),
+    "distributed exact split, serial": ("discrete", _distributed, {}),
+    f"sweep ε = {EPS}": ("discrete", "sweep", {"epsilon": EPS}),
+    "sweep M = 3 slices (002 §5)": ("discrete", "sweep", {"slices": 3}),
+    f"lattice ε = {EPS}, FBS": ("continuous", "lattice", {"epsilon": EPS}),
+    f"lattice ε = {EPS}, direct (000 §3.3.1)": ("continuous", "lattice",
+                                               {"epsilon": EPS, "evaluation": "direct"}),
+    f"lattice-bnb ε = {EPS}, direct": ("continuous", "lattice-bnb", {"epsilon": EPS}),
+    f"distributed lattice ε = {EPS}, 16 clients, serial": ("continuous", _distributed,
+                                                          {"epsilon": EPS}),
+    "vc-ic-ds (exact, O(n³))": ("continuous", "vc-ic-ds", {}),
+    "vc-ic (exact, O(n³ log n))": ("continuous", "vc-ic", {}),
+    "bvc (exact, O(n⁴))": ("continuous", "bvc", {}),
+}
+
+
+def function_of(entry):
+    return methods()[entry] if isinstance(entry, str) else entry
+
+
+def best_time(function, *args, repeats: int = 3, **options) -> tuple[object, float]:
+    """(result, the least wall seconds of ``repeats`` runs); one run when it takes > 1 s — on a
+    shared machine the minimum is the least disturbed measurement."""
+    result, seconds = timed(function, *args, **options)
+    for _ in range(repeats - 1):
+        if seconds > 1.0:
+            break
+        seconds = min(seconds, timed(function, *args, **options)[1])
+    return result, seconds
+
+
+def instances(n: int, camera: Camera, count: int):
+    return [generate(n, camera, seed, size=SIZE) for seed in range(count)]
+
+
+def time_vs_n(sizes, count, budget):
+    """Rows per algorithm and camera: mean ms per size, or '—' once over budget."""
+    tables = {}
+    for label, camera in CAMERAS.items():
+        kind = "discrete" if camera.discrete else "continuous"
+        rows = []
+        for name, (kinds, entry, options) in ALGORITHMS.items():
+            if kinds != kind:
+                continue
+            function, row, skip = function_of(entry), [name], False
+            function(generate(10, camera, 99, size=SIZE), camera, **options)  # compile
+            for n in sizes:
+                if skip:
+                    row.append("—")
+                    continue
+                seconds = [best_time(function, r, camera, **options)[1]
+                           for r in instances(n, camera, count)]
+                row.append(1e3 * float(np.mean(seconds)))
+                skip = max(seconds) > budget
+            rows.append(row)
+        tables[label] = rows
+    return tables
+
+
+def bnb_ratio(sizes, count):
+    """Fig. 3.9: γ = time(BnB) / time(plain lattice), both with direct O(n) evaluation."""
+    camera = CAMERAS["m = ∞"]
+    plain, pruned = methods()["lattice"], methods()["lattice-bnb"]
+    rows = []
+    for epsilon in (0.3, 0.2, 0.1):
+        for n in sizes:
+            t_plain = t_bnb = e_plain = e_bnb = 0.0
+            for requests in instances(n, camera, count):
+                a, ta = best_time(plain, requests, camera, epsilon=epsilon,
+                                  evaluation="direct")
+                c, tc = best_time(pruned, requests, camera, epsilon=epsilon)
+                t_plain, t_bnb = t_plain + ta, t_bnb + tc
+                e_plain, e_bnb = e_plain + a.evaluations, e_bnb + c.evaluations
+            rows.append([epsilon, n, 1e3 * t_plain / count, 1e3 * t_bnb / count,
+                         t_bnb / t_plain, e_bnb / e_plain, t_plain / t_bnb])
+    return rows
+
+
+PAPER_TABLE_1 = {200: (15, 125, 0.88), 400: (32, 204, 0.86), 600: (125, 562, 0.87),
+                 800: (157, 781, 0.88), 1000: (281, 1578, 0.86)}
+
+
+def table_1(count):
+    """002 Table 1 (fixed zoom): the O(n²) exact algorithm against the sweep with M = 3."""
+    camera = CAMERAS["m = 1"]
+    exact, approx = methods()["corners"], methods()["sweep"]
+    rows = []
+    for n, (paper_exact, paper_approx, paper_ratio) in PAPER_TABLE_1.items():
+        te = ta = ratio = 0.0
+        for requests in instances(n, camera, count):
+            e, t1 = best_time(exact, requests, camera)
+            a, t2 = best_time(approx, requests, camera, slices=3)
+            te, ta, ratio = te + t1, ta + t2, ratio + a.value / e.value
+        rows.append([n, paper_exact, paper_approx, paper_ratio, 1e3 * te / count,
+                     1e3 * ta / count, ratio / count])
+    return rows
+
+
+class DroppingPool(cf.ThreadPoolExecutor):
+    """A real thread pool in which the chosen clients fail (they drop out)."""
+
+    def __init__(self, dead):
+        super().__init__(2)
+        self.dead, self.count = set(dead), 0
+
+    def submit(self, function, *args):
+        index, self.count = self.count, self.count + 1
+        return super().submit(_dropped if index in self.dead else function, *args)
+
+
+def _dropped(*args):
+    raise ConnectionError("client dropped out")
+
+
+def degradation(runs: int):
+    """Fig. 3.10: 16 clients, 16 requests, d_z = 2 (ε = 1/11); quality as clients fail."""
+    camera = CAMERAS["m = ∞"]
+    requests = generate(16, camera, 7, size=SIZE)
+    epsilon = 2 * 2.0 / (40.0 + 2 * 2.0)
+    full = distributed(requests, camera, clients=16, epsilon=epsilon)
+    rng = np.random.default_rng(0)
+    rows = []
+    for failed in (0, 1, 2, 4, 8, 12, 15):
+        quality, bound, lost = [], [], []
+        for _ in range(runs):
+            dead = rng.choice(16, failed, replace=False)
+            with DroppingPool(dead) as pool:
+                answer = distributed(requests, camera, executor=pool, clients=16,
+                                     epsilon=epsilon)
+            quality.append(answer.solution.value / full.solution.value)
+            bound.append(answer.solution.guarantee)
+            lost.append(answer.lost_fraction)
+        rows.append([failed, float(np.mean(lost)), float(np.mean(quality)),
+                     float(np.min(quality)), float(np.mean(bound))])
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", default="10,30,100,300,1000,3000,10000")
+    parser.add_argument("--instances", type=int, default=3)
+    parser.add_argument("--budget", type=float, default=10.0,
+                        help="seconds per run beyond which larger n are skipped")
+    parser.add_argument("--runs", type=int, default=10, help="dropout draws per point")
+    args = parser.parse_args()
+    sizes = [int(s) for s in args.sizes.split(",")]
+    load_before = os.getloadavg()
+    tables = time_vs_n(sizes, args.instances, args.budget)
+    gamma = bnb_ratio([n for n in (10, 100, 300) if n <= max(sizes)], args.instances)
+    table1 = table_1(args.instances)
+    drops = degradation(args.runs)
+    load_after = os.getloadavg()
+    header = ["algorithm", *[f"n = {n}" for n in sizes]]
+    body = [f"Load average (1, 5, 15 min) before: {', '.join(f'{v:.2f}' for v in load_before)};"
+            f" after: {', '.join(f'{v:.2f}' for v in load_after)} — on a 2-core machine "
+            "shared with other jobs, so times are upper bounds of an idle run.",
+            "", "## Time vs n (ms: mean over the generator instances of the least of 3 runs)",
+            "",
+            "Seeds' figures (their numbers are in plots, not text): 000 Fig. 3.8 — the lattice "
+            "time is linear in n with a slope set by ε; Fig. 4.15 — at m = 1 the plateau vertex "
+            "traversal (our `corners`) clearly beats brute force; Fig. 4.17 — BVC slower than "
+            "VC-IC slower than VC-IC-DS. Goals of issue 14: exact m = 10 at n = 1,000 under "
+            "100 ms; lattice ε = 0.1 at n = 1,000 under 10 ms."]
+    for label, rows in tables.items():
+        body += ["", f"### {label}", "", markdown_table(header, rows)]
+    body += ["", "## Branch and bound (000 Fig. 3.9)", "",
+             "γ = time(BnB) / time(plain lattice), both evaluating each node directly in O(n) "
+             "as the seed does; the seed reports γ insensitive to n, smaller for smaller ε, "
+             "and a speed-up of at least 3× in its setting (issue goal: ≥ 3×).", "",
+             markdown_table(["ε", "n", "plain ms", "BnB ms", "γ", "nodes BnB / plain",
+                             "speed-up"], gamma)]
+    body += ["", "## 002 Table 1: fixed zoom, exact O(n²) vs the sweep with M = 3", "",
+             "Paper: Dell PowerEdge 2650, Xeon 2.4 GHz, one CPU, Visual C++ (2003); ratio = "
+             "approximate / optimal value.", "",
+             markdown_table(["n", "paper exact ms", "paper sweep ms", "paper ratio",
+                             "corners ms", "sweep M=3 ms", "ratio"], table1)]
+    body += ["", "## Distributed lattice as clients fail (000 Fig. 3.10)", "",
+             f"16 clients, 16 generator requests, d_z = 2 (ε = 1/11); {args.runs} random "
+             "dropout draws per point. quality = value / value with every client; the bound "
+             "is the guarantee recomputed for the surviving layers.", "",
+             markdown_table(["clients failed", "layers lost", "mean quality", "worst quality",
+                             "mean guarantee ε"], drops)]
+    write_result("frames.md", "Frame selection: time vs n, BnB, 002 Table 1, dropouts",
+                 "\n".join(body), __file__)
+
+
+if __name__ == "__main__":
+    main()
