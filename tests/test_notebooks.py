@@ -14,7 +14,7 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.i
 
 def test_there_are_three_notebooks_with_stripped_outputs():
     assert [p.stem for p in NOTEBOOKS] == ["01_quickstart", "02_chapter3_reproduction",
-                                           "03_solver_comparison"]
+                                           "03_solver_comparison", "04_frame_selection"]
     for path in NOTEBOOKS:
         notebook = nbformat.read(path, as_version=4)
         code = [cell for cell in notebook.cells if cell.cell_type == "code"]
