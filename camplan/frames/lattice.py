@@ -16,14 +16,18 @@ those frames' value, and the returned ``guarantee`` is the proven one, max(ε_la
 1 − value/bound). Should that exceed the ε asked for, the z_max layer is solved exactly (the
 "corners" method, 001 §4.2) and the bound tightened, which restores ε.
 
-"lattice-bnb" adds the branch-and-bound pruning of 000 §3.3.2: layers in descending z; a node
-with s < s(ĉ)·(z_min/z)^β contains no optimal frame (Corollary 1), so neither does any lattice
-frame it contains — those are never evaluated. ``evaluation="fbs"`` computes a whole layer by
-the functional box sum of 000 §3.3.3: the overlap area with a query box is reduced to four
-origin-anchored box sums, each a dominance sum of polynomial point values (Zhang et al.), and
-the dominance sums on the regular lattice are one histogram plus a 2-D prefix sum — O(n + PQ)
-per layer instead of O(nPQ), the role the ECDF tree plays in the seed. IoU is not a weighted
-sum of overlap areas, so it is always evaluated directly.
+"lattice-bnb" adds the branch-and-bound pruning of 000 §3.3.2: layers in descending z; every
+frame c inside a node N keeps s(c) ≤ s(N)·(z_N/z_min)^β (Lemma 1), so a node with
+s(N) < s(ĉ)·(z_min/z_N)^β contains no optimal frame (Corollary 1) and neither does any lattice
+frame inside it — those are never evaluated. ``prune_slack=True`` (default) divides the test's
+right side by (1 − ε_lattice): a pruned node then holds no frame better than s(ĉ)/(1 − ε), which
+keeps the same guarantee and prunes more (the seed's test is ``prune_slack=False``).
+
+``evaluation="fbs"`` computes a whole layer by the functional box sum of 000 §3.3.3 (dominance
+sums of polynomial point values), answered on the regular lattice by one histogram and a 2-D
+prefix sum (`camplan.frames.grid.grid_values`) — O(n + PQ) per layer instead of O(nPQ), the role
+the ECDF tree plays in the seed. IoU is not a weighted sum of overlap areas, so it is always
+evaluated directly.
 """
 
 from __future__ import annotations
@@ -129,8 +133,8 @@ def _best_on_top_layer(requests, camera, metric, b, weights):
 
 
 def _search(requests: Requests, camera: Camera, *, metric: str, b: float,
-            weights: np.ndarray | None, epsilon: float, evaluation: str, prune: bool
-            ) -> Solution:
+            weights: np.ndarray | None, epsilon: float, evaluation: str, prune: bool,
+            prune_slack: bool = True) -> Solution:
     weights = check_weights(weights, len(requests))
     beta = value_exponent(metric, b)
     grid = build_lattice(camera, epsilon, beta)
@@ -166,7 +170,8 @@ def _search(requests: Requests, camera: Camera, *, metric: str, b: float,
                 best = float(values.flat[flat])
                 best_at = (grid.xs[flat // shape[1]], grid.ys[flat % shape[1]], z)
         if prune:
-            threshold = best * (z_min / z) ** beta * (1.0 - _PRUNE_SLACK) - 1e-300
+            slack = 1.0 / (1.0 - grid.epsilon) if prune_slack else 1.0
+            threshold = best * slack * (z_min / z) ** beta * (1.0 - _PRUNE_SLACK) - 1e-300
             failed.append((z, alive & (values < threshold)))
     frame = Frame(*(float(v) for v in best_at))
     value = float(total(requests, np.array([frame]), metric, b, weights, camera.aspect)[0])
@@ -200,10 +205,10 @@ def lattice(requests: Requests, camera: Camera, *, metric: str = "giom", b: floa
 
 def lattice_bnb(requests: Requests, camera: Camera, *, metric: str = "giom", b: float = 1.0,
                 weights: np.ndarray | None = None, epsilon: float = 0.1,
-                evaluation: str = "direct") -> Solution:
+                evaluation: str = "direct", prune_slack: bool = True) -> Solution:
     """The lattice search with the branch-and-bound pruning of 000 §3.3.2 (same guarantee)."""
     return _search(requests, camera, metric=metric, b=b, weights=weights, epsilon=epsilon,
-                   evaluation=evaluation, prune=True)
+                   evaluation=evaluation, prune=True, prune_slack=prune_slack)
 
 
 METHODS = {"lattice": lattice, "lattice-bnb": lattice_bnb}
