@@ -14,7 +14,6 @@ timing. Writes ``results/frames.md``.
 from __future__ import annotations
 
 import argparse
-import concurrent.futures as cf
 import os
 
 import numpy as np
@@ -22,7 +21,7 @@ from _report import markdown_table, timed, write_result
 
 from camplan.frames import Camera
 from camplan.frames.api import methods
-from camplan.frames.distributed import distributed
+from camplan.frames.distributed import DroppingExecutor, distributed
 from camplan.frames.generator import generate
 
 PAN = TILT = (0.0, 500.0)
@@ -140,22 +139,6 @@ def table_1(count):
     return rows
 
 
-class DroppingPool(cf.ThreadPoolExecutor):
-    """A real thread pool in which the chosen clients fail (they drop out)."""
-
-    def __init__(self, dead):
-        super().__init__(2)
-        self.dead, self.count = set(dead), 0
-
-    def submit(self, function, *args):
-        index, self.count = self.count, self.count + 1
-        return super().submit(_dropped if index in self.dead else function, *args)
-
-
-def _dropped(*args):
-    raise ConnectionError("client dropped out")
-
-
 def degradation(runs: int):
     """Fig. 3.10: 16 clients, 16 requests, d_z = 2 (ε = 1/11); quality as clients fail."""
     camera = CAMERAS["m = ∞"]
@@ -168,7 +151,7 @@ def degradation(runs: int):
         quality, bound, lost = [], [], []
         for _ in range(runs):
             dead = rng.choice(16, failed, replace=False)
-            with DroppingPool(dead) as pool:
+            with DroppingExecutor(dead) as pool:
                 answer = distributed(requests, camera, executor=pool, clients=16,
                                      epsilon=epsilon)
             quality.append(answer.solution.value / full.solution.value)

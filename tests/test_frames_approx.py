@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from camplan.frames import Camera, Requests, satisfaction, total
 from camplan.frames.brute import brute_corners
-from camplan.frames.distributed import distributed, line_maximum
+from camplan.frames.distributed import DroppingExecutor, distributed, line_maximum
 from camplan.frames.lattice import build_lattice, lattice, lattice_bnb, layer_values
 from camplan.frames.metrics import discount, resolution_form
 from camplan.frames.multi import candidates, coverage, multi_exact, multi_greedy
@@ -168,27 +168,9 @@ def test_distributed_is_bit_identical_on_two_workers(camera):
     assert serial.failed == () and serial.lost_fraction == 0.0
 
 
-class FailingPool(cf.ThreadPoolExecutor):
-    """A real thread pool whose clients number ``dead`` raise (a client dropping out)."""
-
-    def __init__(self, dead):
-        super().__init__(2)
-        self.dead, self.count = set(dead), 0
-
-    def submit(self, function, *args):
-        index, self.count = self.count, self.count + 1
-        if index in self.dead:
-            return super().submit(_fail)
-        return super().submit(function, *args)
-
-
-def _fail():
-    raise ConnectionError("client dropped out")
-
-
 def test_exact_split_degrades_gracefully():
     full = distributed(REQUESTS, DISCRETE)
-    with FailingPool(range(0, 16, 2)) as pool:
+    with DroppingExecutor(range(0, 16, 2)) as pool:
         half = distributed(REQUESTS, DISCRETE, executor=pool)
     assert half.failed == tuple(range(0, 16, 2)) and half.lost_fraction == 0.5
     assert half.solution.value <= full.solution.value
@@ -198,9 +180,9 @@ def test_exact_split_degrades_gracefully():
 
 def test_lattice_split_degrades_gracefully():
     full = distributed(REQUESTS, CONTINUOUS, clients=8, epsilon=0.2)
-    with FailingPool([3]) as pool:
+    with DroppingExecutor([3]) as pool:
         one = distributed(REQUESTS, CONTINUOUS, executor=pool, clients=8, epsilon=0.2)
-    with FailingPool(range(1, 8)) as pool:
+    with DroppingExecutor(range(1, 8)) as pool:
         alone = distributed(REQUESTS, CONTINUOUS, executor=pool, clients=8, epsilon=0.2)
     assert one.failed == (3,) and alone.failed == tuple(range(1, 8))
     assert 0 < one.lost_fraction < alone.lost_fraction < 1

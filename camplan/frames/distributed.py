@@ -38,7 +38,7 @@ from camplan.frames.lattice import build_lattice, layer_values, value_exponent
 from camplan.frames.metrics import check_weights, discount, resolution_form, total
 from camplan.frames.model import Camera, Frame, Requests, Solution
 
-__all__ = ["DistributedSolution", "distributed", "line_maximum"]
+__all__ = ["DistributedSolution", "DroppingExecutor", "distributed", "line_maximum"]
 
 
 class DistributedSolution(NamedTuple):
@@ -51,6 +51,24 @@ class DistributedSolution(NamedTuple):
     failed: tuple[int, ...]
     lost_fraction: float
     value_bound: float
+
+
+class DroppingExecutor(cf.ThreadPoolExecutor):
+    """A real thread pool in which the clients numbered in ``dead`` (in submission order)
+    raise ConnectionError instead of reporting: client dropouts for studying degradation
+    (000 Fig. 3.10)."""
+
+    def __init__(self, dead, max_workers: int = 2) -> None:
+        super().__init__(max_workers)
+        self.dead, self.submitted = {int(i) for i in dead}, 0
+
+    def submit(self, function, /, *args, **kwargs):
+        index, self.submitted = self.submitted, self.submitted + 1
+        return super().submit(_dropped if index in self.dead else function, *args, **kwargs)
+
+
+def _dropped(*args, **kwargs):
+    raise ConnectionError("client dropped out")
 
 
 def line_maximum(requests: Requests, k: np.ndarray, x: float, z: float, tilt, aspect
