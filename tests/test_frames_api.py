@@ -67,3 +67,13 @@ def test_auto_exact_matches_the_exact_method():
     assert auto.method == "corners" and auto.guarantee == 0.0
     reference = select(REQUESTS, DISCRETE, method="brute-corners")
     assert auto.value == pytest.approx(reference.value, rel=1e-9)
+
+
+def test_epsilon_zero_means_exact():
+    assert choose_method(CONTINUOUS, 10_000, 0.0) == "vc-ic-ds"
+    assert choose_method(DISCRETE, 10_000, 0.0) == "corners"
+    with pytest.raises(StudyError, match="no exact method"):
+        choose_method(CONTINUOUS, 10, 0.0, "iou")
+    with pytest.raises(StudyError) as error:
+        select(REQUESTS, CONTINUOUS, method="lattice", epsilon=0.0)
+    assert error.value.field == "epsilon"

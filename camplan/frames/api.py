@@ -72,27 +72,38 @@ def takes_epsilon(function: Callable) -> bool:
     return "epsilon" in inspect.signature(function).parameters
 
 
+def _exact_method(camera: Camera, metric: str, b: float) -> str | None:
+    """The fastest exact method for this zoom kind and metric, if there is one."""
+    if camera.discrete:
+        return "brute-corners" if metric == "iou" else "corners"
+    if metric != "iou" and (math.isinf(b) or float(b).is_integer()):
+        return "vc-ic-ds"  # exact for iom, giom and crr with an integer b (or inf)
+    return None
+
+
 def choose_method(camera: Camera, n: int, epsilon: float | None, metric: str = "giom",
                   b: float = 1.0) -> str:
     """What "auto" runs.
 
-    Exact when ε is None or 0 and the exact algorithm's work is small: discrete zoom
-    "corners" (O(n² m), n² m ≤ EXACT_DISCRETE_WORK; IoU: "brute-corners", O(n³ m)); a zoom
-    range "vc-ic-ds" (O(n³), n ≤ EXACT_CONTINUOUS_N, metrics with an integer b). Otherwise the
-    approximation with a guarantee: "lattice" with FBS evaluation for a zoom range, "sweep"
-    for discrete zoom.
+    ε = 0: the exact method, whatever n ("corners" for zoom levels, "brute-corners" for IoU
+    levels, "vc-ic-ds" for a zoom range with an integer b). ε = None: that exact method while
+    its work is small (n² m ≤ EXACT_DISCRETE_WORK, IoU n³ m; n ≤ EXACT_CONTINUOUS_N for a
+    range), else the approximation at DEFAULT_EPSILON. ε > 0: the approximation with its
+    guarantee — "lattice" (FBS evaluation) for a zoom range, "sweep" for zoom levels
+    (IoU levels have no approximation here and run "brute-corners").
     """
-    available = methods()
+    exact = _exact_method(camera, metric, b)
     m = len(camera.zoom_levels) if camera.discrete else 1
-    integer_b = math.isinf(b) or float(b).is_integer()
-    if not epsilon:
-        if camera.discrete and metric == "iou" and n ** 3 * m <= EXACT_DISCRETE_WORK:
-            return "brute-corners"
-        if camera.discrete and metric != "iou" and n * n * m <= EXACT_DISCRETE_WORK:
-            return "corners"
-        if not camera.discrete and metric != "iou" and integer_b and n <= EXACT_CONTINUOUS_N \
-                and "vc-ic-ds" in available:
-            return "vc-ic-ds"
+    if epsilon == 0:
+        if exact is None:
+            raise StudyError(f"no exact method for metric {metric} with b = {b} on a zoom "
+                             "range; give epsilon > 0", field="epsilon")
+        return exact
+    if epsilon is None and exact is not None:
+        work = n ** (3 if exact == "brute-corners" else 2) * m
+        if (camera.discrete and work <= EXACT_DISCRETE_WORK) or \
+                (not camera.discrete and n <= EXACT_CONTINUOUS_N):
+            return exact
     if camera.discrete:
         return "brute-corners" if metric == "iou" else "sweep"
     return "lattice"
@@ -103,8 +114,9 @@ def select(requests: Requests, camera: Camera, metric: str = "giom", method: str
            weights: np.ndarray | None = None) -> FrameResult:
     """The frame that maximises Σ_i w_i s_i(r_i, c) over the camera's reachable frames.
 
-    method: a name from `methods()` or "auto"; epsilon: the approximation bound asked of an
-    approximate method (value ≥ (1 − ε)·optimum), ignored by exact ones; b: the resolution
+    method: a name from `methods()` or "auto" (`choose_method`); epsilon: the approximation
+    bound asked of an approximate method (value ≥ (1 − ε)·optimum; default DEFAULT_EPSILON),
+    ignored by exact ones; b: the resolution
     exponent of GIOM and CRR; weights: (n,) w_i ≥ 0, default ones.
     """
     b = check_metric(metric, b)
@@ -120,7 +132,7 @@ def select(requests: Requests, camera: Camera, metric: str = "giom", method: str
     function = available[name]
     options = {}
     if takes_epsilon(function):
-        options["epsilon"] = DEFAULT_EPSILON if not epsilon else epsilon
+        options["epsilon"] = DEFAULT_EPSILON if epsilon is None else epsilon
     start = time.perf_counter()
     solution = function(requests, camera, metric=metric, b=b, weights=weights, **options)
     seconds = time.perf_counter() - start
