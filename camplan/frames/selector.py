@@ -61,7 +61,11 @@ class FrameSelector:
 
     def step(self, requests: Requests, ids: Sequence[str]) -> FrameResult:
         """Choose this cycle's frame for ``requests`` (request k belongs to user ``ids[k]``),
-        then update every present user's α from the satisfaction that frame gives them."""
+        then update every present user's α from the satisfaction that frame gives them.
+
+        The result's ``value`` is Σ_i α_i s_i with the α rescaled to a maximum of 1;
+        ``satisfaction`` is each user's unweighted s_i.
+        """
         ids = [str(i) for i in ids]
         if len(ids) != len(requests):
             raise ValueError(f"ids: {len(ids)} ids for {len(requests)} requests")
