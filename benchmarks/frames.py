@@ -4,8 +4,8 @@ Setting of 000 §3.3.5: centre box w = h = 500, zoom range [40, 80] (continuous,
 m = 1 (z = 60) and m = 10 levels over [40, 80]; requests from the four-seeds-of-interest
 generator (`camplan.frames.generator`), sizes z in [20, 80]. Every time is the mean over
 ``--instances`` generator seeds (the seeds averaged 5–10 runs) of the least of 3 runs per
-instance (one run when it takes over a second); an algorithm whose run took
-longer than ``--budget`` seconds is not run at larger n. Numba kernels are compiled before
+instance (one run when it takes over a second); an algorithm is not run at a larger n once its
+complexity predicts more than ``--budget`` seconds there. Numba kernels are compiled before
 timing. Writes ``results/frames.md``.
 
     python benchmarks/frames.py [--sizes 10,30,100,300,1000,3000,10000] [--instances 3]
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 import numpy as np
 from _report import markdown_table, timed, write_result
@@ -38,22 +39,22 @@ def _distributed(requests, camera, **options):
     return distributed(requests, camera, **options).solution
 
 
-ALGORITHMS = {  # name → (camera kinds, function, options)
-    "corners (exact, O(n² m))": ("discrete", "corners", {}),
-    "brute-corners (exact, O(n³ m))": ("discrete", "brute-corners", {}),
-    "grid 101² (summed-area)": ("discrete", "grid", {}),
-    "distributed exact split, serial": ("discrete", _distributed, {}),
-    f"sweep ε = {EPS}": ("discrete", "sweep", {"epsilon": EPS}),
-    "sweep M = 3 slices (002 §5)": ("discrete", "sweep", {"slices": 3}),
-    f"lattice ε = {EPS}, FBS": ("continuous", "lattice", {"epsilon": EPS}),
+ALGORITHMS = {  # name → (camera kind, method or function, options, exponent p of the time ~ n^p)
+    "corners (exact, O(n² m))": ("discrete", "corners", {}, 2),
+    "brute-corners (exact, O(n³ m))": ("discrete", "brute-corners", {}, 3),
+    "grid 101² (summed-area)": ("discrete", "grid", {}, 1),
+    "distributed exact split, serial": ("discrete", _distributed, {}, 2),
+    f"sweep ε = {EPS}": ("discrete", "sweep", {"epsilon": EPS}, 1),
+    "sweep M = 3 slices (002 §5)": ("discrete", "sweep", {"slices": 3}, 1),
+    f"lattice ε = {EPS}, FBS": ("continuous", "lattice", {"epsilon": EPS}, 1),
     f"lattice ε = {EPS}, direct (000 §3.3.1)": ("continuous", "lattice",
-                                               {"epsilon": EPS, "evaluation": "direct"}),
-    f"lattice-bnb ε = {EPS}, direct": ("continuous", "lattice-bnb", {"epsilon": EPS}),
+                                               {"epsilon": EPS, "evaluation": "direct"}, 1),
+    f"lattice-bnb ε = {EPS}, direct": ("continuous", "lattice-bnb", {"epsilon": EPS}, 1),
     f"distributed lattice ε = {EPS}, 16 clients, serial": ("continuous", _distributed,
-                                                          {"epsilon": EPS}),
-    "vc-ic-ds (exact, O(n³))": ("continuous", "vc-ic-ds", {}),
-    "vc-ic (exact, O(n³ log n))": ("continuous", "vc-ic", {}),
-    "bvc (exact, O(n⁴))": ("continuous", "bvc", {}),
+                                                          {"epsilon": EPS}, 1),
+    "vc-ic-ds (exact, O(n³))": ("continuous", "vc-ic-ds", {}, 3),
+    "vc-ic (exact, O(n³ log n))": ("continuous", "vc-ic", {}, 3),
+    "bvc (exact, O(n⁴))": ("continuous", "bvc", {}, 4),
 }
 
 
@@ -77,24 +78,26 @@ def instances(n: int, camera: Camera, count: int):
 
 
 def time_vs_n(sizes, count, budget):
-    """Rows per algorithm and camera: mean ms per size, or '—' once over budget."""
+    """Rows per algorithm and camera: mean ms per size; '—' where the time predicted from the
+    previous size by the algorithm's complexity (n^p) exceeds the budget."""
     tables = {}
     for label, camera in CAMERAS.items():
         kind = "discrete" if camera.discrete else "continuous"
         rows = []
-        for name, (kinds, entry, options) in ALGORITHMS.items():
+        for name, (kinds, entry, options, exponent) in ALGORITHMS.items():
             if kinds != kind:
                 continue
-            function, row, skip = function_of(entry), [name], False
+            function, row, last = function_of(entry), [name], None
             function(generate(10, camera, 99, size=SIZE), camera, **options)  # compile
             for n in sizes:
-                if skip:
+                if last is not None and last[1] * (n / last[0]) ** exponent > budget:
                     row.append("—")
                     continue
                 seconds = [best_time(function, r, camera, **options)[1]
                            for r in instances(n, camera, count)]
                 row.append(1e3 * float(np.mean(seconds)))
-                skip = max(seconds) > budget
+                last = (n, max(seconds))
+                print(f"{label} {name} n={n}: {row[-1]:.4g} ms", file=sys.stderr, flush=True)
             rows.append(row)
         tables[label] = rows
     return tables
@@ -166,8 +169,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="10,30,100,300,1000,3000,10000")
     parser.add_argument("--instances", type=int, default=3)
-    parser.add_argument("--budget", type=float, default=10.0,
-                        help="seconds per run beyond which larger n are skipped")
+    parser.add_argument("--budget", type=float, default=5.0,
+                        help="predicted seconds per run beyond which larger n are skipped")
     parser.add_argument("--runs", type=int, default=10, help="dropout draws per point")
     args = parser.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
