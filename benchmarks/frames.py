@@ -165,6 +165,31 @@ def degradation(runs: int):
     return rows
 
 
+def goal_rows(tables, sizes, gamma):
+    """The issue's three speed goals, read off the measurements (n = 1,000 where measured)."""
+    def at_1000(label, name):
+        if 1000 not in sizes:
+            return "not run (n = 1,000 not in --sizes)"
+        row = next(r for r in tables[label] if r[0] == name)
+        return row[1 + sizes.index(1000)]
+
+    lattice = at_1000("m = ∞", f"lattice ε = {EPS}, FBS")
+    exact = at_1000("m = 10", "corners (exact, O(n² m))")
+    speedups = [row[-1] for row in gamma if row[1] >= 100]
+    rows = []
+    for goal, value, limit in (("lattice ε = 0.1, n = 1,000: < 10 ms", lattice, 10.0),
+                               ("exact, m = 10, n = 1,000: < 100 ms", exact, 100.0)):
+        if not isinstance(value, float):
+            rows.append([goal, "not measured (skipped by the budget)", "—"])
+            continue
+        rows.append([goal, f"{value:.4g} ms", "yes" if value < limit else "no"])
+    if speedups:
+        rows.append(["BnB ≥ 3× faster than the plain lattice (n ≥ 100)",
+                     f"{min(speedups):.3g}× to {max(speedups):.3g}×",
+                     "yes" if min(speedups) >= 3 else "no"])
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="10,30,100,300,1000,3000,10000")
@@ -181,6 +206,7 @@ def main() -> None:
     drops = degradation(args.runs)
     load_after = os.getloadavg()
     header = ["algorithm", *[f"n = {n}" for n in sizes]]
+    goals = goal_rows(tables, sizes, gamma)
     body = [f"Load average (1, 5, 15 min) before: {', '.join(f'{v:.2f}' for v in load_before)};"
             f" after: {', '.join(f'{v:.2f}' for v in load_after)} — on a 2-core machine "
             "shared with other jobs, so times are upper bounds of an idle run.",
@@ -191,6 +217,8 @@ def main() -> None:
             "traversal (our `corners`) clearly beats brute force; Fig. 4.17 — BVC slower than "
             "VC-IC slower than VC-IC-DS. Goals of issue 14: exact m = 10 at n = 1,000 under "
             "100 ms; lattice ε = 0.1 at n = 1,000 under 10 ms."]
+    body += ["", "## Issue 14's goals, from the tables below", "",
+             markdown_table(["goal", "measured", "met"], goals)]
     for label, rows in tables.items():
         body += ["", f"### {label}", "", markdown_table(header, rows)]
     body += ["", "## Branch and bound (000 Fig. 3.9)", "",
