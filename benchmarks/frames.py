@@ -43,6 +43,7 @@ ALGORITHMS = {  # name → (camera kind, method or function, options, exponent p
     "corners (exact, O(n² m))": ("discrete", "corners", {}, 2),
     "brute-corners (exact, O(n³ m))": ("discrete", "brute-corners", {}, 3),
     "grid 101² (summed-area)": ("discrete", "grid", {}, 1),
+    "fixed-size (002 §4, when present)": ("discrete", "fixed-size", {}, 2),
     "distributed exact split, serial": ("discrete", _distributed, {}, 2),
     f"sweep ε = {EPS}": ("discrete", "sweep", {"epsilon": EPS}, 1),
     "sweep M = 3 slices (002 §5)": ("discrete", "sweep", {"slices": 3}, 1),
@@ -85,7 +86,7 @@ def time_vs_n(sizes, count, budget):
         kind = "discrete" if camera.discrete else "continuous"
         rows = []
         for name, (kinds, entry, options, exponent) in ALGORITHMS.items():
-            if kinds != kind:
+            if kinds != kind or (isinstance(entry, str) and entry not in methods()):
                 continue
             function, row, last = function_of(entry), [name], None
             function(generate(10, camera, 99, size=SIZE), camera, **options)  # compile
