@@ -14,14 +14,17 @@ reachable; a frame whose enclosing lattice frame would be too large (z* > z_max 
 covered by one *virtual* layer at z_max + d_z that is evaluated but never returned: it bounds
 those frames' value, and the returned ``guarantee`` is the proven one, max(ε_lattice,
 1 − value/bound). Should that exceed the ε asked for, the z_max layer is solved exactly (the
-"corners" method, 001 §4.2) and the bound tightened, which restores ε.
+"corners" method, 001 §4.2) and the bound tightened, which restores ε (except for IoU, which
+"corners" does not handle: then the larger proven bound is returned). b = inf has no such
+bound and is refused.
 
 "lattice-bnb" adds the branch-and-bound pruning of 000 §3.3.2: layers in descending z; every
 frame c inside a node N keeps s(c) ≤ s(N)·(z_N/z_min)^β (Lemma 1), so a node with
 s(N) < s(ĉ)·(z_min/z_N)^β contains no optimal frame (Corollary 1) and neither does any lattice
 frame inside it — those are never evaluated. ``prune_slack=True`` (default) divides the test's
 right side by (1 − ε_lattice): a pruned node then holds no frame better than s(ĉ)/(1 − ε), which
-keeps the same guarantee and prunes more (the seed's test is ``prune_slack=False``).
+keeps the same guarantee and prunes more (the seed's test is ``prune_slack=False``). Its default
+evaluation is "direct", O(n) per surviving node, as in the seed.
 
 ``evaluation="fbs"`` computes a whole layer by the functional box sum of 000 §3.3.3 (dominance
 sums of polynomial point values), answered on the regular lattice by one histogram and a 2-D
