@@ -11,9 +11,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from camplan.errors import StudyError
 from camplan.frames import Camera, Requests, satisfaction, total
 from camplan.frames.brute import brute_corners
 from camplan.frames.distributed import DroppingExecutor, distributed, line_maximum
+from camplan.frames.generator import generate
 from camplan.frames.lattice import build_lattice, lattice, lattice_bnb, layer_values
 from camplan.frames.metrics import discount, resolution_form
 from camplan.frames.multi import candidates, coverage, multi_exact, multi_greedy
@@ -254,3 +256,29 @@ def test_max_covered_point_against_a_dense_count():
     dense = ((x0 <= gx[..., None]) & (gx[..., None] <= x1) & (y0 <= gy[..., None])
              & (gy[..., None] <= y1)) @ w
     assert value >= dense.max() - 1e-12
+
+
+def test_generator_is_seeded_and_clustered():
+    camera = Camera(pan=(0.0, 500.0), tilt=(0.0, 500.0), zoom=(40.0, 80.0))
+    one, two = generate(300, camera, 11), generate(300, camera, 11)
+    assert np.array_equal(one.x0, two.x0) and np.array_equal(one.z, two.z)
+    assert not np.array_equal(one.x0, generate(300, camera, 12).x0)
+    centres = np.column_stack([(one.x0 + one.x1) / 2, (one.y0 + one.y1) / 2])
+    spread = np.linalg.norm(centres[:, None] - centres[None], axis=2)
+    assert np.median(spread) < 0.5 * np.hypot(500, 500)  # four clusters, not uniform
+    rects = generate(50, camera, 3, kind="rectangles")
+    assert len(rects) == 50 and np.all(rects.x1 > rects.x0)
+
+
+@pytest.mark.parametrize(("call", "field"), [
+    (lambda: sweep(REQUESTS, CONTINUOUS), "camera.zoom"),
+    (lambda: sweep(REQUESTS, DISCRETE, metric="iou"), "metric"),
+    (lambda: sweep(REQUESTS, DISCRETE, slices=1), "slices"),
+    (lambda: multi_greedy(REQUESTS, DISCRETE, 0), "p"),
+    (lambda: multi_exact(REQUESTS, DISCRETE, 2), "requests"),  # 16 > MAX_EXACT_N
+    (lambda: lattice(REQUESTS, CONTINUOUS, b=float("inf")), "b"),
+])
+def test_approximations_refuse_what_they_cannot_bound(call, field):
+    with pytest.raises(StudyError) as error:
+        call()
+    assert error.value.field == field
