@@ -22,13 +22,14 @@ def run(selector: FrameSelector, cycles: int) -> np.ndarray:
     return np.array([selector.step(requests, IDS).satisfaction for _ in range(cycles)])
 
 
-def test_fairness_serves_everyone_where_memoryless_starves():
+@pytest.mark.parametrize(("method", "epsilon"), [("lattice", 0.2), ("auto", None)])
+def test_fairness_serves_everyone_where_memoryless_starves(method, epsilon):
     cycles = 12
-    fair = run(FrameSelector(CAMERA, method="lattice", epsilon=0.2), cycles)
-    memoryless = run(FrameSelector(CAMERA, method="lattice", epsilon=0.2, fairness=False),
+    fair = run(FrameSelector(CAMERA, method=method, epsilon=epsilon), cycles)
+    memoryless = run(FrameSelector(CAMERA, method=method, epsilon=epsilon, fairness=False),
                      cycles)
     first_served = [int(np.flatnonzero(fair[:, i] > 0)[0]) + 1 for i in range(len(IDS))]
-    print(f"temporal model: every user satisfied > 0 by cycle {max(first_served)} "
+    print(f"temporal model ({method}): every user satisfied > 0 by cycle {max(first_served)} "
           f"(first cycle per user {dict(zip(IDS, first_served, strict=True))})")
     assert max(first_served) <= 6
     starved = [IDS[i] for i in range(len(IDS)) if not np.any(memoryless[:, i] > 0)]
