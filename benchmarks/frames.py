@@ -176,7 +176,6 @@ def goal_rows(tables, sizes, gamma):
 
     lattice = at_1000("m = ∞", f"lattice ε = {EPS}, FBS")
     exact = at_1000("m = 10", "corners (exact, O(n² m))")
-    speedups = [row[-1] for row in gamma if row[1] >= 100]
     rows = []
     for goal, value, limit in (("lattice ε = 0.1, n = 1,000: < 10 ms", lattice, 10.0),
                                ("exact, m = 10, n = 1,000: < 100 ms", exact, 100.0)):
@@ -184,10 +183,12 @@ def goal_rows(tables, sizes, gamma):
             rows.append([goal, "not measured (skipped by the budget)", "—"])
             continue
         rows.append([goal, f"{value:.4g} ms", "yes" if value < limit else "no"])
-    if speedups:
-        rows.append(["BnB ≥ 3× faster than the plain lattice (n ≥ 100)",
-                     f"{min(speedups):.3g}× to {max(speedups):.3g}×",
-                     "yes" if min(speedups) >= 3 else "no"])
+    for epsilon in sorted({row[0] for row in gamma}):
+        speedups = [row[-1] for row in gamma if row[1] >= 100 and row[0] == epsilon]
+        if speedups:
+            rows.append([f"BnB ≥ 3× faster than the plain lattice (ε = {epsilon}, n ≥ 100)",
+                         f"{min(speedups):.3g}× to {max(speedups):.3g}×",
+                         "yes" if min(speedups) >= 3 else "no"])
     return rows
 
 
