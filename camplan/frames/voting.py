@@ -23,6 +23,7 @@ import numpy as np
 
 __all__ = [
     "Consensus",
+    "cell_index",
     "consensus",
     "consensus_regions",
     "cut_height",
@@ -152,7 +153,9 @@ def consensus_regions(mask: np.ndarray) -> np.ndarray:
     return out.reshape(rows, cols)
 
 
-def _cells_of(votels: np.ndarray, extent: Extent, cells: tuple[int, int]) -> np.ndarray:
+def cell_index(votels: np.ndarray, extent: Extent, cells: tuple[int, int]) -> np.ndarray:
+    """Flat (row-major) lattice cell of each point (n, 2); points outside go to the edge."""
+    votels = np.asarray(votels, dtype=float).reshape(-1, 2)
     x0, y0, x1, y1 = extent
     rows, cols = cells
     col = np.clip(((votels[:, 0] - x0) / (x1 - x0) * cols).astype(np.int64), 0, cols - 1)
@@ -213,7 +216,7 @@ def consensus(votels, extent: Extent, sigma=10.0, r: float = 0.10,
     regions = int(labels.max())
     _, _, cell_area = _centres(extent, cells)
     areas = np.bincount(labels.ravel(), minlength=regions + 1)[1:] * cell_area
-    member = labels.ravel()[_cells_of(votels, extent, cells)] - 1 if len(votels) else \
+    member = labels.ravel()[cell_index(votels, extent, cells)] - 1 if len(votels) else \
         np.zeros(0, dtype=np.int64)
     counts = np.bincount(member[member >= 0], minlength=regions)[:regions]
     image_area = (extent[2] - extent[0]) * (extent[3] - extent[1])

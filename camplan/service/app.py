@@ -1,0 +1,435 @@
+"""The ASGI app of `camplan serve`: JSON API, WebSocket live updates, the static page.
+
+HTTP: ``POST /join`` {name} → {user, token}; ``POST /requests`` {rect: [x0, y0, x1, y1],
+chat} (Bearer token; panorama px; replaces the user's one request) ; ``DELETE /requests``;
+``GET /frame``; ``GET /history?limit=&user=``; ``POST /votes`` {x, y} (voting-image units,
+`VOTE_EXTENT`); ``GET /votes``; ``GET /healthz``; ``GET /view.jpg`` (the live view);
+``GET /panorama``. WebSocket ``/ws``: messages {type: auth|request|withdraw|vote, ...} in,
+{type: hello|state|requests|position|votes|error|ok, ...} out. Every refusal is one line
+``<field>: <problem>`` with a 4xx status (or an ``error`` message on the socket).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import io
+import json
+import logging
+import secrets
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
+from fastapi.responses import FileResponse, JSONResponse, Response
+from fastapi.staticfiles import StaticFiles
+
+from camplan.service.cycle import MotionCycle, VotingSettings
+from camplan.service.db import Database, User
+from camplan.service.drivers import CameraDriver
+from camplan.service.hub import Client, Hub
+from camplan.service.validate import (
+    VOTE_EXTENT,
+    BadInput,
+    Limits,
+    RateLimiter,
+    parse_json,
+    parse_name,
+    parse_rect,
+    parse_text,
+    parse_vote,
+)
+
+__all__ = ["ServiceConfig", "create_app"]
+
+log = logging.getLogger("camplan.service")
+STATIC = Path(__file__).parent / "static"
+#: the page runs no inline script and talks only to this origin
+SECURITY_HEADERS = {
+    "Content-Security-Policy": "default-src 'self'; img-src 'self' blob: data:; "
+                               "connect-src 'self' ws: wss:; style-src 'self'; "
+                               "script-src 'self'; frame-ancestors 'none'",
+    "X-Content-Type-Options": "nosniff",
+    "Referrer-Policy": "no-referrer",
+}
+#: requests shown on the page at once (the most recent); the selector always sees them all
+MAX_SHOWN = 300
+
+
+@dataclass
+class ServiceConfig:
+    """How one service runs: its camera driver, database file, panorama image, cycle
+    period (s), frame-selection method, camera command timeout (s), client limits."""
+
+    driver: CameraDriver
+    db_path: str | Path
+    panorama: str | Path
+    cycle_seconds: float = 5.0
+    method: str = "auto"
+    move_timeout: float = 2.0
+    limits: Limits = field(default_factory=Limits)
+    voting: VotingSettings = field(default_factory=VotingSettings)
+
+
+def _frame_json(frame) -> dict | None:
+    if frame is None:
+        return None
+    return {"cycle": frame.cycle, "x": frame.x, "y": frame.y, "z": frame.z,
+            "value": frame.value, "method": frame.method, "at": frame.at}
+
+
+class Service:
+    """State shared by the routes: database, cycle, hub, limiters, panorama."""
+
+    def __init__(self, config: ServiceConfig) -> None:
+        from PIL import Image
+
+        self.config, self.limits = config, config.limits
+        self.db = Database(config.db_path)
+        self.driver = config.driver
+        with Image.open(config.panorama) as image:
+            self.panorama = image.convert("RGB")
+        self.width, self.height = self.panorama.size
+        self.hub = Hub()
+        self.cycle = MotionCycle(self.db, self.driver, config.cycle_seconds, config.method,
+                                 move_timeout=config.move_timeout,
+                                 voting_settings=config.voting, on_cycle=self.after_cycle)
+        self.messages = RateLimiter(self.limits.rate, self.limits.burst)
+        self.joins = RateLimiter(self.limits.join_rate, self.limits.join_burst)
+        self.requests_dirty = asyncio.Event()
+        self.votes_dirty = asyncio.Event()
+        self._view: tuple[float, bytes] = (0.0, b"")
+        self._last_position = None
+
+    # -- actions shared by HTTP and WebSocket ---------------------------------------------
+    def join(self, body: dict, address: str) -> dict:
+        self.joins.check(address, "joins")
+        name = parse_name(body.get("name"), self.limits)
+        if self.db.user_count() >= self.limits.max_users:
+            raise BadInput(f"users: the service is full ({self.limits.max_users} users)", 503)
+        token = secrets.token_urlsafe(24)
+        user = self.db.add_user(name, token)
+        return {"user": {"id": user.id, "name": user.name, "colour": user.colour},
+                "token": token}
+
+    def authenticate(self, token) -> User:
+        if not isinstance(token, str) or not token or len(token) > 100:
+            raise BadInput("token: missing or malformed (join first)", 401)
+        user = self.db.user_by_token(token)
+        if user is None:
+            raise BadInput("token: unknown token", 401)
+        return user
+
+    def _own(self, user: User, body: dict) -> None:
+        if "user" in body and body["user"] != user.id:
+            raise BadInput("user: you may edit only your own request", 403)
+
+    def put_request(self, user: User, body: dict) -> dict:
+        self._own(user, body)
+        rect = parse_rect(body.get("rect"), self.width, self.height, self.limits)
+        chat = parse_text(body.get("chat"), "chat", self.limits.max_chat)
+        updated = self.db.put_request(user.id, rect, chat)  # committed before we answer
+        self.requests_dirty.set()
+        return {"ok": True, "rect": list(rect), "chat": chat, "updated": updated,
+                "next_cycle": self.cycle.state.cycle}
+
+    def withdraw(self, user: User, body: dict) -> dict:
+        self._own(user, body)
+        self.db.delete_request(user.id)
+        self.requests_dirty.set()
+        return {"ok": True}
+
+    def vote(self, user: User, body: dict) -> dict:
+        x, y = parse_vote(body)
+        image = self.cycle.image
+        if self.db.vote_count(user.id, image) >= self.limits.max_votes_per_image:
+            raise BadInput(f"votes: at most {self.limits.max_votes_per_image} votels per "
+                           "image", 429)
+        self.db.add_vote(user.id, image, x, y)
+        self.votes_dirty.set()
+        return {"ok": True, "image": image}
+
+    # -- what the page is sent ------------------------------------------------------------
+    def requests_message(self) -> dict:
+        everyone = self.db.requests()
+        shown = sorted(everyone, key=lambda r: r.updated)[-MAX_SHOWN:]
+        return {"type": "requests", "total": len(everyone), "requests": [
+            {"user": r.user_id, "name": r.name, "colour": r.colour, "rect": list(r.rect),
+             "chat": r.chat} for r in shown]}
+
+    def state_message(self) -> dict:
+        state, driver = self.cycle.state, self.driver
+        frame = state.frame
+        shown = {}
+        if frame is not None:
+            pairs = list(zip(frame.users, frame.satisfaction, strict=True))[-MAX_SHOWN:]
+            shown = {str(u): s for u, s in pairs}
+        return {"type": "state", "cycle": frame.cycle if frame else 0,
+                "frame": _frame_json(frame), "next_at": state.next_at,
+                "cycle_seconds": self.cycle.cycle_seconds, "fault": state.fault,
+                "compute_ms": state.compute_ms, "method": state.method,
+                "position": list(self._position()), "satisfaction": shown,
+                "image": self.cycle.image, "limits": {"pan": driver.limits.pan,
+                "tilt": driver.limits.tilt, "zoom": driver.limits.zoom_bounds},
+                "sent_at": time.time()}
+
+    def personal(self, client: Client) -> dict | None:
+        if client.user is None:
+            return None
+        frame, uid = self.cycle.state.frame, client.user.id
+        s = None
+        if frame is not None and uid in frame.users:
+            s = frame.satisfaction[frame.users.index(uid)]
+        return {"id": uid, "satisfaction": s,
+                "weight": self.cycle.state.weights.get(str(uid))}
+
+    def votes_message(self) -> dict:
+        users, votels, result = self.cycle.consensus()
+        colours = {r.user_id: r.colour for r in self.db.requests()}
+        scores = self.db.scores()
+        return {"type": "votes", "image": self.cycle.image, "extent": list(VOTE_EXTENT),
+                "votels": [[float(x), float(y), u, colours.get(u, "#ffffff")]
+                           for u, (x, y) in zip(users, votels, strict=True)],
+                "cells": list(result.labels.shape),
+                "labels": result.labels.ravel().tolist(),
+                "counts": result.counts.tolist(), "ratios": result.ratios.tolist(),
+                "ensemble": result.ensemble, "collaboration": result.collaboration,
+                "scores": {str(u): s for u, s in scores.items() if u in users}}
+
+    def _position(self):
+        try:
+            return tuple(self.driver.position())
+        except Exception:
+            return (float("nan"),) * 3 if self._last_position is None else self._last_position
+
+    def view(self) -> bytes:
+        """The live view: the panorama cropped at the camera's position (JPEG, 320×240),
+        re-rendered at most 10 times a second however many clients ask."""
+        at, data = self._view
+        if time.monotonic() - at < 0.1 and data:
+            return data
+        x, y, z = self._position()
+        if not all(v == v for v in (x, y, z)):  # camera unreachable: keep the last view
+            return data
+        box = tuple(int(round(v)) for v in (x - 2 * z, y - 1.5 * z, x + 2 * z, y + 1.5 * z))
+        buffer = io.BytesIO()
+        self.panorama.crop(box).resize((320, 240)).save(buffer, format="JPEG", quality=80)
+        self._view = (time.monotonic(), buffer.getvalue())
+        return self._view[1]
+
+    # -- background work ------------------------------------------------------------------
+    async def after_cycle(self, cycle: MotionCycle) -> None:
+        await self.hub.broadcast(self.state_message(), self.personal)
+        self.votes_dirty.set()  # a new voting image opened
+
+    async def pump(self) -> None:
+        """Send request, vote and camera-position changes at most 4 times a second."""
+        while True:
+            await asyncio.sleep(0.25)
+            try:
+                if self.requests_dirty.is_set():
+                    self.requests_dirty.clear()
+                    await self.hub.broadcast(self.requests_message())
+                if self.votes_dirty.is_set():
+                    self.votes_dirty.clear()
+                    await self.hub.broadcast(self.votes_message())
+                position = self._position()
+                if position != self._last_position:
+                    self._last_position = position
+                    await self.hub.broadcast({"type": "position", "position": list(position)})
+            except Exception:
+                log.exception("live update failed")
+
+    # -- WebSocket messages ---------------------------------------------------------------
+    async def on_message(self, client: Client, raw) -> None:
+        if not self.messages.allow(client.key):
+            now = time.monotonic()
+            if now - client.last_error_at > 1.0:  # say it once a second, drop the rest
+                client.last_error_at = now
+                await self.hub.send_json(client, {"type": "error", "error":
+                    f"rate: too many messages (limit {self.limits.rate:g}/s), dropped"})
+            return
+        body: dict = {}
+        try:
+            if not isinstance(raw, str):
+                raise BadInput("message: binary messages are not accepted")
+            body = parse_json(raw, self.limits)
+            kind = body.get("type")
+            if kind == "auth":
+                client.user = self.authenticate(body.get("token"))
+                reply = {"type": "ok", "for": "auth", "user": client.user.id}
+            elif kind in ("request", "withdraw", "vote"):
+                if client.user is None:
+                    raise BadInput("token: send {type: auth, token} first", 401)
+                action = {"request": self.put_request, "withdraw": self.withdraw,
+                          "vote": self.vote}[kind]
+                reply = {"type": "ok", "for": kind, **action(client.user, body)}
+            else:
+                raise BadInput(f"type: unknown message type {str(kind)[:40]!r} (expected "
+                               "auth, request, withdraw or vote)")
+        except BadInput as error:
+            reply = {"type": "error", "error": str(error)}
+        if isinstance(body.get("id"), int | str) and len(str(body["id"])) <= 40:
+            reply["id"] = body["id"]  # lets a client match replies to its messages
+        await self.hub.send_json(client, reply)
+
+
+def _error(error: BadInput) -> JSONResponse:
+    return JSONResponse({"error": str(error)}, status_code=error.status)
+
+
+async def _read_body(request: Request, limit: int) -> bytes:
+    """The request body, refused (413) as soon as it exceeds ``limit`` bytes."""
+    length = request.headers.get("content-length")
+    if length is not None and (not length.isdigit() or int(length) > limit):
+        raise BadInput(f"body: more than the limit of {limit} bytes", 413)
+    chunks, size = [], 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > limit:
+            raise BadInput(f"body: more than the limit of {limit} bytes", 413)
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+def _bearer(request: Request) -> str | None:
+    header = request.headers.get("authorization", "")
+    return header[7:].strip() if header.lower().startswith("bearer ") else None
+
+
+def create_app(config: ServiceConfig) -> FastAPI:
+    """The app; the motion cycle starts with the app's lifespan and stops with it."""
+    service_box: dict[str, Service] = {}
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI):
+        service = Service(config)
+        service_box["service"] = service
+        app.state.service = service
+        tasks = [asyncio.create_task(service.cycle.run()), asyncio.create_task(service.pump())]
+        try:
+            yield
+        finally:
+            service.cycle.stop()
+            for task in tasks[1:]:
+                task.cancel()
+            await asyncio.gather(*tasks, return_exceptions=True)
+            service.db.close()
+
+    app = FastAPI(title="camplan serve", lifespan=lifespan, docs_url=None, redoc_url=None)
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+
+    @app.middleware("http")
+    async def headers(request: Request, call_next):
+        response = await call_next(request)
+        response.headers.update(SECURITY_HEADERS)
+        return response
+
+    def svc() -> Service:
+        return service_box["service"]
+
+    async def json_action(request: Request, action, authenticated: bool = True):
+        service = svc()
+        try:
+            key = ("address", request.client.host if request.client else "?")
+            body = parse_json(await _read_body(request, service.limits.max_body) or b"{}",
+                              service.limits)
+            if not authenticated:
+                return action(body, key[1])
+            user = service.authenticate(_bearer(request) or body.get("token"))
+            service.messages.check(("user", user.id))
+            return action(user, body)
+        except BadInput as error:
+            return _error(error)
+
+    @app.get("/")
+    async def index():
+        return FileResponse(STATIC / "index.html")
+
+    @app.post("/join")
+    async def join(request: Request):
+        return await json_action(request, svc().join, authenticated=False)
+
+    @app.post("/requests")
+    async def post_request(request: Request):
+        return await json_action(request, svc().put_request)
+
+    @app.delete("/requests")
+    async def delete_request(request: Request):
+        return await json_action(request, svc().withdraw)
+
+    @app.post("/votes")
+    async def post_vote(request: Request):
+        return await json_action(request, svc().vote)
+
+    @app.get("/votes")
+    async def get_votes():
+        return svc().votes_message()
+
+    @app.get("/requests")
+    async def get_requests():
+        return svc().requests_message()
+
+    @app.get("/frame")
+    async def get_frame():
+        return svc().state_message()
+
+    @app.get("/history")
+    async def history(limit: str = "50", user: str | None = None):
+        if not limit.isdigit() or not 1 <= int(limit) <= 1000:
+            return _error(BadInput("limit: expected an integer in [1, 1000]"))
+        if user is not None and not user.isdigit():
+            return _error(BadInput("user: expected a user id"))
+        frames = svc().db.frames(int(limit))
+        if user is not None:
+            uid = int(user)
+            return {"user": uid, "history": [
+                {"cycle": f.cycle, "satisfaction": f.satisfaction[f.users.index(uid)]}
+                for f in frames if uid in f.users]}
+        return {"frames": [{**_frame_json(f), "users": f.users,
+                            "satisfaction": f.satisfaction,
+                            "selector_state": f.selector_state} for f in frames]}
+
+    @app.get("/healthz")
+    async def healthz():
+        service = svc()
+        state = service.cycle.state
+        return {"ok": True, "cycle": state.cycle, "users": service.db.user_count(),
+                "requests": len(service.db.requests()), "clients": len(service.hub.clients),
+                "fault": state.fault, "schema": service.db.version}
+
+    @app.get("/view.jpg")
+    async def view():
+        data = await asyncio.to_thread(svc().view)
+        return Response(data, media_type="image/jpeg", headers={"Cache-Control": "no-store"})
+
+    @app.get("/panorama")
+    async def panorama():
+        return FileResponse(config.panorama)
+
+    @app.websocket("/ws")
+    async def websocket(socket: WebSocket):
+        service = svc()
+        await socket.accept()
+        client = Client(socket)
+        service.hub.add(client)
+        try:
+            await service.hub.send_json(client, {
+                "type": "hello", "panorama": [service.width, service.height],
+                "vote_extent": list(VOTE_EXTENT), "limits": json.loads(json.dumps(
+                    service.limits.__dict__))})
+            await service.hub.send_json(client, service.state_message())
+            await service.hub.send_json(client, service.requests_message())
+            await service.hub.send_json(client, service.votes_message())
+            while True:
+                message = await socket.receive()
+                if message["type"] == "websocket.disconnect":
+                    break
+                await service.on_message(client, message.get("text", message.get("bytes")))
+        except (WebSocketDisconnect, RuntimeError):
+            pass
+        finally:
+            service.hub.remove(client)
+
+    return app
