@@ -41,7 +41,7 @@ from camplan.service.validate import (
     parse_vote,
 )
 
-__all__ = ["ServiceConfig", "create_app"]
+__all__ = ["WS_MAX_SIZE", "ServiceConfig", "create_app"]
 
 log = logging.getLogger("camplan.service")
 STATIC = Path(__file__).parent / "static"
@@ -53,6 +53,8 @@ SECURITY_HEADERS = {
     "X-Content-Type-Options": "nosniff",
     "Referrer-Policy": "no-referrer",
 }
+#: the largest WebSocket message uvicorn accepts (bytes); bigger ones close the connection
+WS_MAX_SIZE = 64 * 1024
 #: requests shown on the page at once (the most recent); the selector always sees them all
 MAX_SHOWN = 300
 
