@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import io
 import json
 import logging
 import secrets
@@ -27,7 +26,7 @@ from fastapi.staticfiles import StaticFiles
 
 from camplan.service.cycle import MotionCycle, VotingSettings
 from camplan.service.db import Database, User
-from camplan.service.drivers import CameraDriver
+from camplan.service.drivers import CameraDriver, panorama_view
 from camplan.service.hub import Client, Hub
 from camplan.service.validate import (
     VOTE_EXTENT,
@@ -214,10 +213,7 @@ class Service:
         x, y, z = self._position()
         if not all(v == v for v in (x, y, z)):  # camera unreachable: keep the last view
             return data
-        box = tuple(int(round(v)) for v in (x - 2 * z, y - 1.5 * z, x + 2 * z, y + 1.5 * z))
-        buffer = io.BytesIO()
-        self.panorama.crop(box).resize((320, 240)).save(buffer, format="JPEG", quality=80)
-        self._view = (time.monotonic(), buffer.getvalue())
+        self._view = (time.monotonic(), panorama_view(self.panorama, (x, y, z)))
         return self._view[1]
 
     # -- background work ------------------------------------------------------------------

@@ -161,7 +161,7 @@ class MotionCycle:
         image = self.image
         votes = self.db.votes(image)
         if votes:
-            users, votels, result = self.consensus()
+            result = self.consensus()[2]
             opened = self.db.image_opened(image) or votes[0][3]
             duration = max(time.time() - opened, 1e-3)
             user_of = np.array([v[0] for v in votes])

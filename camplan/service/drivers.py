@@ -19,7 +19,7 @@ import numpy as np
 
 from camplan.frames import Camera, Frame
 
-__all__ = ["CameraDriver", "LimitError", "SimulatedCamera", "check_limits"]
+__all__ = ["CameraDriver", "LimitError", "SimulatedCamera", "check_limits", "panorama_view"]
 
 
 class LimitError(ValueError):
@@ -99,12 +99,16 @@ class SimulatedCamera:
     def arrived(self) -> bool:
         return self.position() == self._to
 
-    def view(self, width: int = 320, quality: int = 80) -> bytes:
-        """The live view: a JPEG ``width`` px wide (4:3) of the panorama at `position()`;
-        what lies beyond the panorama is black."""
-        x, y, z = self.position()
-        box = tuple(int(round(v)) for v in (x - 2 * z, y - 1.5 * z, x + 2 * z, y + 1.5 * z))
-        crop = self.image.crop(box).resize((width, width * 3 // 4))
-        buffer = io.BytesIO()
-        crop.save(buffer, format="JPEG", quality=quality)
-        return buffer.getvalue()
+    def view(self, width: int = 320) -> bytes:
+        """The live view at `position()` (see `panorama_view`)."""
+        return panorama_view(self.image, self.position(), width)
+
+
+def panorama_view(image, frame: Frame, width: int = 320, quality: int = 80) -> bytes:
+    """What a camera at ``frame`` sees of the panorama ``image`` (PIL): a 4:3 JPEG ``width``
+    px wide; what lies beyond the panorama is black."""
+    x, y, z = frame
+    box = tuple(round(v) for v in (x - 2 * z, y - 1.5 * z, x + 2 * z, y + 1.5 * z))
+    buffer = io.BytesIO()
+    image.crop(box).resize((width, width * 3 // 4)).save(buffer, format="JPEG", quality=quality)
+    return buffer.getvalue()

@@ -1,0 +1,160 @@
+"""`camplan serve` end to end on a real uvicorn: the JSON API, WebSocket updates, the motion
+cycle's frame and satisfactions, fairness resuming from SQLite, voting analytics."""
+
+from __future__ import annotations
+
+import json
+
+import httpx
+import numpy as np
+import pytest
+from service_support import PANORAMA, join, running, wait_for
+from websockets.sync.client import connect
+
+from camplan.frames import FrameSelector, Requests, satisfaction
+from camplan.service.app import ServiceConfig
+from camplan.service.db import MIGRATIONS, Database
+from camplan.service.drivers import SimulatedCamera
+
+RECTS = {"ann": [100, 100, 300, 250], "bob": [150, 120, 340, 260], "cy": [1000, 300, 1200, 450]}
+
+
+def config(tmp_path, **kw) -> ServiceConfig:
+    options = {"cycle_seconds": 0.3, "method": "grid", **kw}
+    return ServiceConfig(driver=SimulatedCamera(PANORAMA, speed=(4000, 4000, 4000)),
+                         db_path=tmp_path / "serve.sqlite", panorama=PANORAMA, **options)
+
+
+def receive(socket, kind: str, timeout: float = 10.0, where=lambda m: True) -> dict:
+    while True:
+        message = json.loads(socket.recv(timeout=timeout))
+        if message["type"] == kind and where(message):
+            return message
+
+
+def test_cycle_frame_satisfactions_and_live_updates(tmp_path):
+    cfg = config(tmp_path)
+    with running(cfg) as url, httpx.Client(base_url=url) as client:
+        users = {name: join(client, name) for name in RECTS}
+        with connect(url.replace("http", "ws") + "/ws") as socket:
+            hello = receive(socket, "hello")
+            assert hello["panorama"] == [1600, 600]
+            socket.send(json.dumps({"type": "auth", "token":
+                                    users["ann"][1]["Authorization"][7:]}))
+            assert receive(socket, "ok")["user"] == users["ann"][0]["id"]
+            for name, rect in RECTS.items():
+                reply = client.post("/requests", json={"rect": rect, "chat": f"hi {name}"},
+                                    headers=users[name][1])
+                assert reply.status_code == 200, reply.text
+            state = receive(socket, "state", where=lambda m: m["frame"] is not None
+                            and len(m["satisfaction"]) == 3)
+        # the broadcast frame is the one in the history, and the satisfactions are the
+        # library's for that frame
+        history = client.get("/history", params={"limit": 100}).json()["frames"]
+        stored = next(f for f in history if f["cycle"] == state["cycle"])
+        frame = [stored["x"], stored["y"], stored["z"]]
+        assert [state["frame"][k] for k in "xyz"] == frame
+        ids = [users[name][0]["id"] for name in RECTS]
+        assert stored["users"] == ids
+        expected = satisfaction(Requests.from_rects(np.array(list(RECTS.values()), float)),
+                                np.array([frame]))[0]
+        np.testing.assert_allclose(stored["satisfaction"], expected)
+        assert state["you"]["satisfaction"] == pytest.approx(expected[0])
+        assert cfg.driver.limits.contains(frame)
+        # per-user history, current requests, the live view
+        mine = client.get("/history", params={"user": ids[0]}).json()["history"]
+        assert mine and all(0 <= h["satisfaction"] <= 1 for h in mine)
+        listed = client.get("/requests").json()["requests"]
+        assert [r["name"] for r in listed] and {r["chat"] for r in listed} == {
+            f"hi {n}" for n in RECTS}
+        view = client.get("/view.jpg")
+        assert view.headers["content-type"] == "image/jpeg" and view.content[:2] == b"\xff\xd8"
+        page = client.get("/")
+        assert "Content-Security-Policy" in page.headers and "app.js" in page.text
+        health = client.get("/healthz").json()
+        assert health["ok"] and health["schema"] == len(MIGRATIONS) and health["users"] == 3
+
+
+def test_fairness_weights_resume_from_the_database(tmp_path):
+    cfg = config(tmp_path)
+    with running(cfg) as url, httpx.Client(base_url=url) as client:
+        users = {name: join(client, name) for name in RECTS}
+        for name, rect in RECTS.items():
+            client.post("/requests", json={"rect": rect}, headers=users[name][1])
+        wait_for(lambda: len(client.get("/history").json()["frames"]) >= 3)
+    db = Database(cfg.db_path)
+    last = db.last_frame()
+    db.close()
+    # a new service on the same database continues from the stored selector state
+    cfg2 = config(tmp_path)
+    with running(cfg2) as url, httpx.Client(base_url=url) as client:
+        frames = wait_for(lambda: [f for f in client.get("/history").json()["frames"]
+                                   if f["cycle"] == last.cycle + 1])
+    expected = FrameSelector.from_state(last.selector_state, cfg.driver.limits)
+    result = expected.step(Requests.from_rects(np.array(list(RECTS.values()), float)),
+                           [str(u) for u in last.users])
+    assert [frames[0][k] for k in "xyz"] == pytest.approx(list(result.frame))
+    assert frames[0]["selector_state"]["alpha"] == pytest.approx(expected.weights)
+    assert last.selector_state["alpha"] != {str(u): 1.0 for u in last.users}
+
+
+def test_votes_give_consensus_regions_and_leadership_scores(tmp_path):
+    cfg = config(tmp_path, cycle_seconds=1.0)
+    with running(cfg) as url, httpx.Client(base_url=url) as client:
+        voters = [join(client, f"v{i}") for i in range(6)]
+        image = client.get("/frame").json()["image"]
+        points = [(60, 60), (64, 58), (58, 63), (61, 61), (250, 200), (140, 40)]
+        for (_, headers), (x, y) in zip(voters, points, strict=True):
+            reply = client.post("/votes", json={"x": x, "y": y}, headers=headers)
+            assert reply.status_code == 200, reply.text
+        votes = client.get("/votes").json()
+        if votes["image"] == image:  # the cycle may have closed the image meanwhile
+            assert len(votes["votels"]) == 6
+            ens = votes["ensemble"]
+            assert votes["counts"][ens] == 4
+            assert votes["ratios"][ens] == max(votes["ratios"])
+        # once the image closes, the four who agreed get a leadership score > 0
+        wait_for(lambda: client.get("/frame").json()["image"] > image)
+    db = Database(cfg.db_path)
+    scores = db.scores()
+    db.close()
+    ids = [v[0]["id"] for v in voters]
+    assert all(scores[i] > 0 for i in ids[:4]) and all(scores.get(i, 0) == 0 for i in ids[4:])
+
+
+def test_migrations_upgrade_an_old_database(tmp_path):
+    import sqlite3
+
+    path = tmp_path / "old.sqlite"
+    old = sqlite3.connect(path)
+    old.executescript(MIGRATIONS[0])
+    old.execute("PRAGMA user_version = 1")
+    old.execute("INSERT INTO users (name, token_hash, colour, joined) VALUES ('a', 'h', '#f00', 0)")
+    old.execute("INSERT INTO requests VALUES (1, 1, 2, 30, 40, 'x', 0)")
+    old.commit()
+    old.close()
+    db = Database(path)
+    assert db.version == len(MIGRATIONS)
+    assert db.requests()[0].rect == (1, 2, 30, 40)
+    db.open_image(1)
+    assert db.image_opened(1) is not None
+    assert db._read("PRAGMA journal_mode")[0][0] == "wal"
+    db.close()
+
+
+def test_simulated_camera_moves_at_its_speed_and_refuses_outside_its_limits():
+    from camplan.frames import Frame
+    from camplan.service.drivers import LimitError
+
+    now = [0.0]
+    camera = SimulatedCamera(PANORAMA, speed=(100.0, 50.0, 10.0), clock=lambda: now[0])
+    start = camera.position()
+    camera.move_to(Frame(start.x + 300, start.y - 100, 100.0))
+    now[0] = 1.0
+    assert camera.position() == pytest.approx((start.x + 100, start.y - 50, start.z - 10))
+    now[0] = 10.0
+    assert camera.position() == pytest.approx((start.x + 300, start.y - 100, 100.0))
+    for bad in ((-50, 300, 100), (800, 300, 1000), (float("nan"), 1, 50)):
+        with pytest.raises(LimitError):
+            camera.move_to(Frame(*bad))
+    assert camera.position() == pytest.approx((start.x + 300, start.y - 100, 100.0))
