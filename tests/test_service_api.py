@@ -36,7 +36,7 @@ def test_cycle_frame_satisfactions_and_live_updates(tmp_path):
     cfg = config(tmp_path)
     with running(cfg) as url, httpx.Client(base_url=url) as client:
         users = {name: join(client, name) for name in RECTS}
-        with connect(url.replace("http", "ws") + "/ws") as socket:
+        with connect(url.replace("http", "ws") + "/ws", max_queue=None) as socket:
             hello = receive(socket, "hello")
             assert hello["panorama"] == [1600, 600]
             socket.send(json.dumps({"type": "auth", "token":
