@@ -170,7 +170,7 @@ class Service:
                 "frame": _frame_json(frame), "next_at": state.next_at,
                 "cycle_seconds": self.cycle.cycle_seconds, "fault": state.fault,
                 "compute_ms": state.compute_ms, "method": state.method,
-                "position": list(self._position()), "satisfaction": shown,
+                "position": self._position(), "satisfaction": shown,
                 "image": self.cycle.image, "limits": {"pan": driver.limits.pan,
                 "tilt": driver.limits.tilt, "zoom": driver.limits.zoom_bounds},
                 "sent_at": time.time()}
@@ -198,11 +198,12 @@ class Service:
                 "ensemble": result.ensemble, "collaboration": result.collaboration,
                 "scores": {str(u): s for u, s in scores.items() if u in users}}
 
-    def _position(self):
+    def _position(self) -> tuple[float, float, float] | None:
+        """The camera's position, or None while the camera does not answer."""
         try:
-            return tuple(self.driver.position())
+            return tuple(float(v) for v in self.driver.position())
         except Exception:
-            return (float("nan"),) * 3 if self._last_position is None else self._last_position
+            return None
 
     def view(self) -> bytes:
         """The live view: the panorama cropped at the camera's position (JPEG, 320×240),
@@ -210,10 +211,10 @@ class Service:
         at, data = self._view
         if time.monotonic() - at < 0.1 and data:
             return data
-        x, y, z = self._position()
-        if not all(v == v for v in (x, y, z)):  # camera unreachable: keep the last view
+        position = self._position()
+        if position is None:  # camera unreachable: keep the last view
             return data
-        self._view = (time.monotonic(), panorama_view(self.panorama, (x, y, z)))
+        self._view = (time.monotonic(), panorama_view(self.panorama, position))
         return self._view[1]
 
     # -- background work ------------------------------------------------------------------
@@ -235,7 +236,7 @@ class Service:
                 position = self._position()
                 if position != self._last_position:
                     self._last_position = position
-                    await self.hub.broadcast({"type": "position", "position": list(position)})
+                    await self.hub.broadcast({"type": "position", "position": position})
             except Exception:
                 log.exception("live update failed")
 
