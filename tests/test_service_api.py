@@ -13,6 +13,7 @@ from websockets.sync.client import connect
 
 from camplan.frames import FrameSelector, Requests, satisfaction
 from camplan.service.app import ServiceConfig
+from camplan.service.cycle import VotingSettings
 from camplan.service.db import MIGRATIONS, Database
 from camplan.service.drivers import SimulatedCamera
 
@@ -99,7 +100,7 @@ def test_fairness_weights_resume_from_the_database(tmp_path):
 
 
 def test_votes_give_consensus_regions_and_leadership_scores(tmp_path):
-    cfg = config(tmp_path, cycle_seconds=1.0)
+    cfg = config(tmp_path, cycle_seconds=0.5, voting=VotingSettings(cycles=4))
     with running(cfg) as url, httpx.Client(base_url=url) as client:
         voters = [join(client, f"v{i}") for i in range(6)]
         image = client.get("/frame").json()["image"]

@@ -220,7 +220,9 @@ class Service:
     # -- background work ------------------------------------------------------------------
     async def after_cycle(self, cycle: MotionCycle) -> None:
         await self.hub.broadcast(self.state_message(), self.personal)
-        self.votes_dirty.set()  # a new voting image opened
+        if cycle.image_changed:  # a new voting image opened: clear everyone's votels
+            cycle.image_changed = False
+            self.votes_dirty.set()
 
     async def pump(self) -> None:
         """Send request, vote and camera-position changes at most 4 times a second."""

@@ -30,8 +30,10 @@ log = logging.getLogger("camplan.service")
 @dataclass(frozen=True)
 class VotingSettings:
     """Voter interest σ (voting-image units), volume ratio r above the cut, lattice cells
-    (rows, cols), leadership filter α — 000 §6.3 (r = 0.10, α = 0.1)."""
+    (rows, cols), leadership filter α — 000 §6.3 (r = 0.10, α = 0.1) — and how many motion
+    cycles one voting image stays open (``cycles``)."""
 
+    cycles: int = 6
     sigma: float = 12.0
     r: float = 0.10
     cells: tuple[int, int] = (48, 64)
@@ -74,8 +76,10 @@ class MotionCycle:
                                 next_at=time.time() + self.cycle_seconds,
                                 method=self.selector.method,
                                 weights=self.selector.weights)
-        self.image = self.state.cycle  # the voting image is the view of the current cycle
+        # a voting image is numbered by the cycle it opened in and stays open voting.cycles
+        self.image = self.state.cycle
         db.open_image(self.image)
+        self.image_changed = False  # set when an image closed; the app resets it
         self._stop = asyncio.Event()
 
     # -- the loop -------------------------------------------------------------------------
@@ -126,7 +130,8 @@ class MotionCycle:
             self.state.compute_ms = 1000.0 * result.seconds
             self.state.weights = self.selector.weights
             self.state.fault = await self._command(frame)
-        self._close_image()
+        if self.state.cycle + 1 - self.image >= self.voting.cycles:
+            self._close_image()
         self.state.cycle += 1
         return stored
 
@@ -180,3 +185,4 @@ class MotionCycle:
             self.db.close_image(image, 0.0, {})
         self.image = self.state.cycle + 1
         self.db.open_image(self.image)
+        self.image_changed = True
