@@ -21,7 +21,7 @@ RECTS = {"ann": [100, 100, 300, 250], "bob": [150, 120, 340, 260], "cy": [1000, 
 
 
 def config(tmp_path, **kw) -> ServiceConfig:
-    options = {"cycle_seconds": 0.3, "method": "grid", **kw}
+    options = {"cycle_seconds": 0.3, **kw}  # the default method, "auto"
     return ServiceConfig(driver=SimulatedCamera(PANORAMA, speed=(4000, 4000, 4000)),
                          db_path=tmp_path / "serve.sqlite", panorama=PANORAMA, **options)
 

@@ -54,8 +54,10 @@ SECURITY_HEADERS = {
 }
 #: the largest WebSocket message uvicorn accepts (bytes); bigger ones close the connection
 WS_MAX_SIZE = 64 * 1024
+#: live updates (requests, votes, camera position) are sent at most this often (s)
+PUMP_SECONDS = 0.3
 #: requests shown on the page at once (the most recent); the selector always sees them all
-MAX_SHOWN = 300
+MAX_SHOWN = 100
 
 
 @dataclass
@@ -225,9 +227,9 @@ class Service:
             self.votes_dirty.set()
 
     async def pump(self) -> None:
-        """Send request, vote and camera-position changes at most 4 times a second."""
+        """Send request, vote and camera-position changes at most every PUMP_SECONDS."""
         while True:
-            await asyncio.sleep(0.25)
+            await asyncio.sleep(PUMP_SECONDS)
             try:
                 if self.requests_dirty.is_set():
                     self.requests_dirty.clear()
