@@ -48,7 +48,7 @@ def test_cycle_frame_satisfactions_and_live_updates(tmp_path):
                                     headers=users[name][1])
                 assert reply.status_code == 200, reply.text
             state = receive(socket, "state", where=lambda m: m["frame"] is not None
-                            and len(m["satisfaction"]) == 3)
+                            and m["served"] == 3)
         # the broadcast frame is the one in the history, and the satisfactions are the
         # library's for that frame
         history = client.get("/history", params={"limit": 100}).json()["frames"]
@@ -159,3 +159,25 @@ def test_simulated_camera_moves_at_its_speed_and_refuses_outside_its_limits():
         with pytest.raises(LimitError):
             camera.move_to(Frame(*bad))
     assert camera.position() == pytest.approx((start.x + 300, start.y - 100, 100.0))
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--cycle", "soon"], "camplan: --cycle: 'soon' is not a duration"),
+    (["--cycle", "10ms"], "camplan: --cycle: '10ms' must be between 50ms and 1h"),
+    (["--camera", "usb"], "camplan: --camera: 'usb': choose sim or onvif"),
+    (["--panorama", "nowhere.jpg"], "camplan: --panorama: nowhere.jpg: no such file"),
+    (["--method", "magic"], "camplan: --method: unknown method 'magic'"),
+    (["--speed", "1,2"], "camplan: --speed: '1,2': expected three speeds"),
+    (["--camera", "onvif", "--onvif", "nohost"], "camplan: --onvif: 'nohost': expected"),
+])
+def test_serve_refuses_bad_options_with_one_line(tmp_path, args, message):
+    from typer.testing import CliRunner
+
+    from camplan.cli import app
+
+    db = tmp_path / "never.sqlite"
+    result = CliRunner().invoke(app, ["serve", "--db", str(db), *args])
+    assert result.exit_code == 2
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(message), result.output
+    assert not db.exists()

@@ -56,6 +56,9 @@ SECURITY_HEADERS = {
 WS_MAX_SIZE = 64 * 1024
 #: live updates (requests, votes, camera position) are sent at most this often (s)
 PUMP_SECONDS = 0.3
+#: up to this many connected clients, request changes are sent live; beyond, once a cycle
+#: (everyone's rectangles to everyone is quadratic in the crowd)
+LIVE_CLIENTS = 50
 #: requests shown on the page at once (the most recent); the selector always sees them all
 MAX_SHOWN = 100
 
@@ -102,6 +105,7 @@ class Service:
         self.joins = RateLimiter(self.limits.join_rate, self.limits.join_burst)
         self.requests_dirty = asyncio.Event()
         self.votes_dirty = asyncio.Event()
+        self._cache: dict[str, dict] = {}  # "requests", "votes": messages until they change
         self._view: tuple[float, bytes] = (0.0, b"")
         self._last_position = None
 
@@ -133,14 +137,14 @@ class Service:
         rect = parse_rect(body.get("rect"), self.width, self.height, self.limits)
         chat = parse_text(body.get("chat"), "chat", self.limits.max_chat)
         updated = self.db.put_request(user.id, rect, chat)  # committed before we answer
-        self.requests_dirty.set()
+        self._changed("requests")
         return {"ok": True, "rect": list(rect), "chat": chat, "updated": updated,
                 "next_cycle": self.cycle.state.cycle}
 
     def withdraw(self, user: User, body: dict) -> dict:
         self._own(user, body)
         self.db.delete_request(user.id)
-        self.requests_dirty.set()
+        self._changed("requests")
         return {"ok": True}
 
     def vote(self, user: User, body: dict) -> dict:
@@ -150,11 +154,25 @@ class Service:
             raise BadInput(f"votes: at most {self.limits.max_votes_per_image} votels per "
                            "image", 429)
         self.db.add_vote(user.id, image, x, y)
-        self.votes_dirty.set()
+        self._changed("votes")
         return {"ok": True, "image": image}
 
     # -- what the page is sent ------------------------------------------------------------
+    def _changed(self, what: str) -> None:
+        self._cache.pop(what, None)
+        (self.requests_dirty if what == "requests" else self.votes_dirty).set()
+
     def requests_message(self) -> dict:
+        if "requests" not in self._cache:
+            self._cache["requests"] = self._requests_message()
+        return self._cache["requests"]
+
+    def votes_message(self) -> dict:
+        if "votes" not in self._cache:
+            self._cache["votes"] = self._votes_message()
+        return self._cache["votes"]
+
+    def _requests_message(self) -> dict:
         everyone = self.db.requests()
         shown = sorted(everyone, key=lambda r: r.updated)[-MAX_SHOWN:]
         return {"type": "requests", "total": len(everyone), "requests": [
@@ -164,15 +182,12 @@ class Service:
     def state_message(self) -> dict:
         state, driver = self.cycle.state, self.driver
         frame = state.frame
-        shown = {}
-        if frame is not None:
-            pairs = list(zip(frame.users, frame.satisfaction, strict=True))[-MAX_SHOWN:]
-            shown = {str(u): s for u, s in pairs}
         return {"type": "state", "cycle": frame.cycle if frame else 0,
                 "frame": _frame_json(frame), "next_at": state.next_at,
                 "cycle_seconds": self.cycle.cycle_seconds, "fault": state.fault,
                 "compute_ms": state.compute_ms, "method": state.method,
-                "position": self._position(), "satisfaction": shown,
+                "served": len(frame.users) if frame else 0,
+                "position": self._position(),
                 "image": self.cycle.image, "limits": {"pan": driver.limits.pan,
                 "tilt": driver.limits.tilt, "zoom": driver.limits.zoom_bounds},
                 "sent_at": time.time()}
@@ -187,9 +202,9 @@ class Service:
         return {"id": uid, "satisfaction": s,
                 "weight": self.cycle.state.weights.get(str(uid))}
 
-    def votes_message(self) -> dict:
+    def _votes_message(self) -> dict:
         users, votels, result = self.cycle.consensus()
-        colours = {r.user_id: r.colour for r in self.db.requests()}
+        colours = self.db.colours(users)
         scores = self.db.scores()
         return {"type": "votes", "image": self.cycle.image, "extent": list(VOTE_EXTENT),
                 "votels": [[float(x), float(y), u, colours.get(u, "#ffffff")]
@@ -222,16 +237,18 @@ class Service:
     # -- background work ------------------------------------------------------------------
     async def after_cycle(self, cycle: MotionCycle) -> None:
         await self.hub.broadcast(self.state_message(), self.personal)
+        if len(self.hub.clients) > LIVE_CLIENTS:  # a crowd: requests ride on the cycle
+            await self.hub.broadcast(self.requests_message())
         if cycle.image_changed:  # a new voting image opened: clear everyone's votels
             cycle.image_changed = False
-            self.votes_dirty.set()
+            self._changed("votes")
 
     async def pump(self) -> None:
         """Send request, vote and camera-position changes at most every PUMP_SECONDS."""
         while True:
             await asyncio.sleep(PUMP_SECONDS)
             try:
-                if self.requests_dirty.is_set():
+                if self.requests_dirty.is_set() and len(self.hub.clients) <= LIVE_CLIENTS:
                     self.requests_dirty.clear()
                     await self.hub.broadcast(self.requests_message())
                 if self.votes_dirty.is_set():

@@ -179,6 +179,14 @@ class Database:
                           (token_digest(token),))
         return User(*rows[0]) if rows else None
 
+    def colours(self, user_ids: list[int]) -> dict[int, str]:
+        """Each user's colour, for the given ids."""
+        if not user_ids:
+            return {}
+        marks = ",".join("?" * len(user_ids))
+        return dict(self._read(f"SELECT id, colour FROM users WHERE id IN ({marks})",
+                               tuple(user_ids)))
+
     def user_count(self) -> int:
         return int(self._read("SELECT COUNT(*) FROM users")[0][0])
 
