@@ -1,6 +1,7 @@
 """Load on `camplan serve` over loopback: N concurrent WebSocket users, each submitting a new
-request every motion cycle; the cycle's frame-selection time, the broadcast latency (server
-stamp → client receipt) and the server's memory → results/serve_load.md.
+request every motion cycle (at a random moment 20–70 % into it); the cycle's frame-selection
+time, the broadcast latency (server stamp → client receipt) and the server's memory →
+results/serve_load.md.
 
     python benchmarks/serve_load.py [--users 100,1000] [--methods auto,grid] [--cycles 4]
                                     [--cycle 3] [--time-limit 600]
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import os
 import random
@@ -108,14 +110,24 @@ async def run_clients(url: str, users: int, cycles: int, seed: int, deadline: fl
                     full_cycles.add(cycle)
                     seen += 1
                 served[cycle] = message["served"]
-                await socket.send(json.dumps({"type": "request", "rect": random_rect(rng)}))
                 if seen >= cycles or time.time() > deadline:
                     break
+                # people do not all click at the same instant: each sends its next request
+                # at a random moment in the middle of the cycle
+                delay = rng.uniform(0.2, 0.7) * message["cycle_seconds"]
+                pending.add(asyncio.create_task(send_later(socket, delay, random_rect(rng))))
         finally:
             finished[0] += 1
             if finished[0] == users:
                 done.set()
             await socket.close()
+
+    pending: set[asyncio.Task] = set()
+
+    async def send_later(socket, delay: float, rect: list[float]) -> None:
+        await asyncio.sleep(delay)
+        with contextlib.suppress(websockets.ConnectionClosed):
+            await socket.send(json.dumps({"type": "request", "rect": rect}))
 
     readies = [asyncio.Event() for _ in range(users)]
     started = time.time()
@@ -134,9 +146,7 @@ def measure(users: int, method: str, cycles: int, cycle: float, seed: int,
             probe.bind(("127.0.0.1", 0))
             port = probe.getsockname()[1]
         env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-        profile = ["-m", "cProfile", "-o", os.environ["PROFILE"]] if "PROFILE" in os.environ \
-            else []
-        server = subprocess.Popen([sys.executable, *profile, __file__, "--serve", str(port),
+        server = subprocess.Popen([sys.executable, __file__, "--serve", str(port),
                                    "--db", f"{tmp}/load.sqlite", "--cycle", str(cycle),
                                    "--methods", method], env=env)
         url = f"http://127.0.0.1:{port}"
@@ -202,8 +212,9 @@ def main() -> None:
               "compute ms (max)", "latency p50 ms", "latency p99 ms", "server RSS MiB",
               "peak RSS MiB", "fault"]
     body = (f"Loopback, motion cycle {args.cycle:g} s, each user sends a new random request "
-            f"on every cycle it receives (seed {args.seed}). \"full cycles\": cycles whose "
-            "frame served every user; compute = `FrameSelector.step` time of those cycles "
+            f"every cycle, at a random moment 20–70 % into it (seed {args.seed}). "
+            "\"full cycles\": cycles whose frame served every user; compute = "
+            "`FrameSelector.step` time of those cycles "
             "(the first is left out of the median when there are more, it may load numba "
             "caches); latency = client receipt − server stamp of the cycle broadcast, over "
             "every user and full cycle. Goals (issue 15): compute < 100 ms and p99 < 250 ms "
