@@ -21,7 +21,9 @@ RECTS = {"ann": [100, 100, 300, 250], "bob": [150, 120, 340, 260], "cy": [1000, 
 
 
 def config(tmp_path, **kw) -> ServiceConfig:
-    options = {"cycle_seconds": 0.3, **kw}  # the default method, "auto"
+    # "grid" keeps these fast and independent of numba's JIT cache; the default method
+    # ("auto") has its own test below
+    options = {"cycle_seconds": 0.3, "method": "grid", **kw}
     return ServiceConfig(driver=SimulatedCamera(PANORAMA, speed=(4000, 4000, 4000)),
                          db_path=tmp_path / "serve.sqlite", panorama=PANORAMA, **options)
 
@@ -74,6 +76,27 @@ def test_cycle_frame_satisfactions_and_live_updates(tmp_path):
         assert "Content-Security-Policy" in page.headers and "app.js" in page.text
         health = client.get("/healthz").json()
         assert health["ok"] and health["schema"] == len(MIGRATIONS) and health["users"] == 3
+
+
+@pytest.mark.slow  # the first "auto" call may compile numba kernels (a minute on a fresh clone)
+def test_the_default_method_serves_the_cycle(tmp_path):
+    cfg = config(tmp_path, method="auto")
+    with running(cfg) as url, httpx.Client(base_url=url) as client:
+        users = {name: join(client, name) for name in RECTS}
+        for name, rect in RECTS.items():
+            client.post("/requests", json={"rect": rect}, headers=users[name][1])
+        wait_for(lambda: any(len(f["users"]) == 3 for f in client.get("/history").json()[
+            "frames"]), timeout=300)
+        history = client.get("/history").json()["frames"]
+        assert client.get("/frame").json()["fault"] is None
+    at = next(i for i, f in enumerate(history) if len(f["users"]) == 3)
+    # the frame is the library's, from the state the previous cycle left (if any)
+    selector = FrameSelector.from_state(history[at - 1]["selector_state"], cfg.driver.limits) \
+        if at else FrameSelector(cfg.driver.limits)
+    result = selector.step(Requests.from_rects(np.array(list(RECTS.values()), float)),
+                           [str(u) for u in history[at]["users"]])
+    assert history[at]["method"] == result.method
+    assert [history[at][k] for k in "xyz"] == pytest.approx(list(result.frame))
 
 
 def test_fairness_weights_resume_from_the_database(tmp_path):
