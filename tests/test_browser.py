@@ -24,12 +24,14 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-f
 USERS = {"ann": (120, 110, 330, 260), "bob": (180, 140, 380, 290),
          '<img src=x onerror="window.pwned=1">': (1050, 300, 1250, 450)}
 
-if not os.path.exists(CHROMIUM):
-    if os.environ.get("CI") == "true":
+if os.environ.get("CI") == "true":  # under CI this test must run: fail loudly, never skip
+    if not os.path.exists(CHROMIUM):
         raise RuntimeError(f"{CHROMIUM} is missing: .ci/run must install chromium")
-    pytest.skip(f"{CHROMIUM} is not installed", allow_module_level=True)
-
-sync_api = pytest.importorskip("playwright.sync_api")
+    import playwright.sync_api as sync_api
+else:
+    if not os.path.exists(CHROMIUM):
+        pytest.skip(f"{CHROMIUM} is not installed", allow_module_level=True)
+    sync_api = pytest.importorskip("playwright.sync_api")
 
 
 def draw(page, rect, width=1600):
