@@ -192,15 +192,19 @@ class Service:
                 "tilt": driver.limits.tilt, "zoom": driver.limits.zoom_bounds},
                 "sent_at": time.time()}
 
-    def personal(self, client: Client) -> dict | None:
-        if client.user is None:
-            return None
-        frame, uid = self.cycle.state.frame, client.user.id
-        s = None
-        if frame is not None and uid in frame.users:
-            s = frame.satisfaction[frame.users.index(uid)]
-        return {"id": uid, "satisfaction": s,
-                "weight": self.cycle.state.weights.get(str(uid))}
+    def personal(self):
+        """``client → {id, satisfaction, weight}`` for the last frame (None for a client
+        that has not authenticated); the lookup table is built once per broadcast."""
+        frame, weights = self.cycle.state.frame, self.cycle.state.weights
+        served = dict(zip(frame.users, frame.satisfaction, strict=True)) if frame else {}
+
+        def you(client: Client) -> dict | None:
+            if client.user is None:
+                return None
+            uid = client.user.id
+            return {"id": uid, "satisfaction": served.get(uid), "weight": weights.get(str(uid))}
+
+        return you
 
     def _votes_message(self) -> dict:
         users, votels, result = self.cycle.consensus()
@@ -236,7 +240,7 @@ class Service:
 
     # -- background work ------------------------------------------------------------------
     async def after_cycle(self, cycle: MotionCycle) -> None:
-        await self.hub.broadcast(self.state_message(), self.personal)
+        await self.hub.broadcast(self.state_message(), self.personal())
         if len(self.hub.clients) > LIVE_CLIENTS:  # a crowd: requests ride on the cycle
             await self.hub.broadcast(self.requests_message())
         if cycle.image_changed:  # a new voting image opened: clear everyone's votels
