@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import threading
 import time
@@ -117,9 +118,11 @@ class HangingCamera(SimulatedCamera):
         raise TimeoutError("no answer from the camera")
 
 
-@pytest.mark.parametrize(("driver", "fault"), [(JammedCamera, "camera: RuntimeError: pan "
-                                                "motor jammed"),
-                                               (HangingCamera, "camera: no answer within")])
+@pytest.mark.parametrize(("driver", "fault"), [
+    (JammedCamera, r"camera: RuntimeError: pan motor jammed"),
+    # the first cycle times out; the next ones find the camera still busy with that move
+    (HangingCamera, r"camera: (no answer within 0\.3 s|CameraBusy: still executing the "
+                    r"previous command \(no answer\))")])
 def test_a_failing_camera_leaves_the_service_up_and_reports_the_fault(tmp_path, driver, fault):
     config = ServiceConfig(driver=driver(PANORAMA), db_path=tmp_path / "s.sqlite",
                            panorama=PANORAMA, cycle_seconds=0.3, method="grid",
@@ -133,11 +136,11 @@ def test_a_failing_camera_leaves_the_service_up_and_reports_the_fault(tmp_path, 
                 message = json.loads(socket.recv(timeout=20))
                 if message["type"] == "state" and message["fault"]:
                     break
-        assert message["fault"].startswith(fault)
+        assert re.fullmatch(fault, message["fault"]), message["fault"]
         first = message["cycle"]
         # cycles go on, the API answers, the live view still renders
         wait_for(lambda: client.get("/frame").json()["cycle"] >= first + 2)
-        assert client.get("/healthz").json()["fault"].startswith(fault)
+        assert re.fullmatch(fault, client.get("/healthz").json()["fault"])
         assert client.get("/view.jpg").status_code == 200
         assert client.post("/requests", json={"rect": [120, 100, 320, 250]},
                            headers=headers).status_code == 200

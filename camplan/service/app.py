@@ -220,12 +220,18 @@ class Service:
                 "scores": {str(u): s for u, s in scores.items() if u in users}}
 
     def _position(self) -> tuple[float, float, float] | None:
-        """The camera's position, or None while the camera does not answer."""
-        try:
-            return tuple(float(v) for v in self.driver.position())
-        except Exception:
-            return None
+        """The camera's last known position (None until it answered; `pump` polls it)."""
+        return self._last_position
 
+    async def _poll_position(self) -> bool:
+        """Ask the camera where it is (on its own thread); True when the answer changed."""
+        try:
+            where = await self.cycle.camera(self.driver.position, timeout=1.0)
+        except Exception:  # busy, hanging or failing: keep the last known position
+            return False
+        position = tuple(float(v) for v in where)
+        changed, self._last_position = position != self._last_position, position
+        return changed
     def view(self) -> bytes:
         """The live view: the panorama cropped at the camera's position (JPEG, 320×240),
         re-rendered at most 10 times a second however many clients ask."""
@@ -258,10 +264,9 @@ class Service:
                 if self.votes_dirty.is_set():
                     self.votes_dirty.clear()
                     await self.hub.broadcast(self.votes_message())
-                position = self._position()
-                if position != self._last_position:
-                    self._last_position = position
-                    await self.hub.broadcast({"type": "position", "position": position})
+                if await self._poll_position():
+                    await self.hub.broadcast({"type": "position",
+                                              "position": self._last_position})
             except Exception:
                 log.exception("live update failed")
 
@@ -331,6 +336,7 @@ def create_app(config: ServiceConfig) -> FastAPI:
         service = Service(config)
         service_box["service"] = service
         app.state.service = service
+        await service._poll_position()
         tasks = [asyncio.create_task(service.cycle.run()), asyncio.create_task(service.pump())]
         try:
             yield

@@ -13,6 +13,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,9 +23,13 @@ from camplan.service.db import Database, StoredFrame
 from camplan.service.drivers import CameraDriver
 from camplan.service.validate import VOTE_EXTENT
 
-__all__ = ["CycleState", "MotionCycle", "VotingSettings"]
+__all__ = ["CameraBusy", "CycleState", "MotionCycle", "VotingSettings"]
 
 log = logging.getLogger("camplan.service")
+
+
+class CameraBusy(RuntimeError):
+    """The camera has not finished (or never answered) the previous call."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +85,8 @@ class MotionCycle:
         self.image = self.state.cycle
         db.open_image(self.image)
         self.image_changed = False  # set when an image closed; the app resets it
+        self._camera_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="camera")
+        self._camera_call: asyncio.Future | None = None
         self._stop = asyncio.Event()
 
     # -- the loop -------------------------------------------------------------------------
@@ -109,6 +116,7 @@ class MotionCycle:
 
     def stop(self) -> None:
         self._stop.set()
+        self._camera_thread.shutdown(wait=False, cancel_futures=True)
 
     async def run_once(self) -> StoredFrame | None:
         """One motion cycle; returns the stored frame (None when nobody asked)."""
@@ -135,11 +143,29 @@ class MotionCycle:
         self.state.cycle += 1
         return stored
 
+    async def camera(self, function, *args, timeout: float):
+        """Run a (blocking) driver call on the camera's own thread, one call at a time, so
+        a camera that hangs never blocks the event loop or the selector's threads.
+
+        Raises `CameraBusy` when an earlier call is still running after ``timeout``
+        seconds, TimeoutError after
+        ``timeout`` seconds (the call goes on in its thread), or what the driver raised."""
+        previous = self._camera_call
+        if previous is not None and not previous.done():
+            try:  # let a short call (a position poll) finish first
+                await asyncio.wait_for(asyncio.shield(previous), timeout)
+            except TimeoutError:
+                raise CameraBusy("still executing the previous command (no answer)") from None
+            except Exception:
+                pass
+        loop = asyncio.get_running_loop()
+        self._camera_call = loop.run_in_executor(self._camera_thread, function, *args)
+        return await asyncio.wait_for(asyncio.shield(self._camera_call), timeout)
+
     async def _command(self, frame: Frame) -> str | None:
         """Move the camera; the fault text when it raised or timed out, else None."""
         try:
-            await asyncio.wait_for(asyncio.to_thread(self.driver.move_to, frame),
-                                   timeout=self.move_timeout)
+            await self.camera(self.driver.move_to, frame, timeout=self.move_timeout)
         except TimeoutError:
             return f"camera: no answer within {self.move_timeout:g} s"
         except Exception as error:
