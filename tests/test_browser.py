@@ -138,3 +138,28 @@ def test_three_users_steer_the_camera_and_vote(tmp_path):
     if target:
         for shot in shots.iterdir():
             shutil.copy(shot, Path(target) / shot.name)
+
+
+class JammedCamera(SimulatedCamera):
+    def move_to(self, frame):
+        raise RuntimeError("pan motor jammed")
+
+
+def test_the_page_shows_a_camera_fault(tmp_path):
+    config = ServiceConfig(driver=JammedCamera(PANORAMA), db_path=tmp_path / "s.sqlite",
+                           panorama=PANORAMA, cycle_seconds=0.3, method="grid")
+    with running(config) as url, sync_api.sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+        try:
+            page = browser.new_page()
+            page.goto(url)
+            page.fill("#name", "ann")
+            page.click("#join button")
+            page.wait_for_selector("#me:not([hidden])")
+            draw(page, (100, 100, 300, 250))
+            page.wait_for_selector("#fault:not([hidden])", timeout=20000)
+            assert page.locator("#fault").inner_text() == (
+                "Camera fault: camera: RuntimeError: pan motor jammed")
+            assert page.locator("#cycle").inner_text() != "–"  # the cycle goes on
+        finally:
+            browser.close()
