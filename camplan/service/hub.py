@@ -9,6 +9,7 @@ is dropped rather than allowed to stall everyone else.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import itertools
 import json
 from dataclasses import dataclass, field
@@ -65,13 +66,23 @@ class Hub:
 
     async def broadcast(self, message: dict, personal=None) -> int:
         """Send ``message`` to every client; ``personal(client)`` may return a dict sent as
-        the key ``"you"`` of that client's copy. Returns how many clients got it."""
+        the key ``"you"`` of that client's copy. Clients that fail or do not take it within
+        ``send_timeout`` are dropped. Returns how many clients got it."""
         shared = json.dumps(message)
         rest = ", " + shared[1:] if message else "}"
-        sends = []
+        sends = {}
         for client in list(self.clients):
             own = personal(client) if personal is not None else None
             text = shared if own is None else '{"you": ' + json.dumps(own) + rest
-            sends.append(self.send(client, text))
-        results = await asyncio.gather(*sends)
-        return sum(results)
+            sends[asyncio.ensure_future(client.socket.send_text(text))] = client
+        if not sends:
+            return 0
+        done, late = await asyncio.wait(sends, timeout=self.send_timeout)
+        for task in late:
+            task.cancel()
+        failed = [sends[t] for t in late] + [sends[t] for t in done if t.exception()]
+        for client in failed:
+            self.remove(client)
+            with contextlib.suppress(Exception):
+                await asyncio.wait_for(client.socket.close(code=1011), 0.5)
+        return len(sends) - len(failed)
