@@ -246,6 +246,19 @@ def test_hostile_websocket_messages_and_a_flood(service):
         assert client.get("/healthz").json()["ok"]
 
 
+def test_connections_are_capped(tmp_path):
+    config = ServiceConfig(driver=SimulatedCamera(PANORAMA), db_path=tmp_path / "c.sqlite",
+                           panorama=PANORAMA, cycle_seconds=600, method="grid",
+                           limits=Limits(max_connections=2))
+    with running(config) as url:
+        ws_url = url.replace("http", "ws") + "/ws"
+        with connect(ws_url, max_queue=None), connect(ws_url, max_queue=None), \
+                connect(ws_url, max_queue=None) as third:
+            message = json.loads(third.recv(timeout=5))
+            assert message == {"type": "error",
+                               "error": "connections: the service is full, try again later"}
+
+
 def test_join_flood_is_refused_last(service):
     # last in the file: it empties this address's join bucket
     with httpx.Client(base_url=service) as client:

@@ -442,6 +442,11 @@ def create_app(config: ServiceConfig) -> FastAPI:
     async def websocket(socket: WebSocket):
         service = svc()
         await socket.accept()
+        if len(service.hub.clients) >= service.limits.max_connections:
+            await socket.send_text(json.dumps({"type": "error", "error": "connections: the "
+                                               "service is full, try again later"}))
+            await socket.close(code=1013)  # try again later
+            return
         client = Client(socket)
         service.hub.add(client)
         try:

@@ -36,6 +36,7 @@ class Limits:
     max_name: int = 40              # characters of a user name
     max_chat: int = 200             # characters of a chat line
     max_users: int = 10_000         # users the service accepts in total
+    max_connections: int = 5_000    # WebSocket connections open at once
     max_votes_per_image: int = 50   # votels one user may click on one voting image
     min_rect: float = 4.0           # smallest request side, px
     rate: float = 10.0              # sustained messages/s per user (or per connection)
