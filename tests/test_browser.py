@@ -132,6 +132,12 @@ def test_three_users_steer_the_camera_and_vote(tmp_path):
             }""")
             assert red[3] > 0 and red[0] > red[1] and red[0] > red[2], red
             page.screenshot(path=str(shots / "serve_voting.png"))
+            # a reload keeps who you are (the token lives in the tab's sessionStorage)
+            pages[1].reload()
+            pages[1].wait_for_selector("#me:not([hidden])")
+            assert pages[1].locator("#my-name").inner_text() == "bob"
+            pages[1].wait_for_function("() => document.getElementById('satisfaction')"
+                                       ".textContent !== '–'", timeout=15000)
         finally:
             context.close()
     target = os.environ.get("CAMPLAN_SCREENSHOTS")

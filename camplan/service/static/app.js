@@ -39,7 +39,13 @@ function receive(m) {
       showPeople(); draw(); break;
     case "position": S.position = m.position; draw(); break;
     case "votes": S.votes = m; drawVotes(); showVotes(); break;
-    case "error": status(m.error); break;
+    case "error":
+      status(m.error);
+      if (m.error.startsWith("token: unknown")) {  // a stale identity: join again
+        sessionStorage.removeItem("camplan"); S.token = null; S.me = null;
+        $("join").hidden = false; $("me").hidden = true;
+      }
+      break;
     case "ok": if (m.for !== "auth") status(""); break;
   }
 }
@@ -182,12 +188,17 @@ $("join").addEventListener("submit", async (event) => {
                                           body: JSON.stringify({ name: $("name").value }) });
   const body = await response.json();
   if (!response.ok) { status(body.error); return; }
+  sessionStorage.setItem("camplan", JSON.stringify(body));  // a reload keeps who you are
+  signIn(body);
+});
+
+function signIn(body) {
   S.token = body.token; S.me = body.user;
   $("join").hidden = true; $("me").hidden = false;
   const mine = $("my-name");
   mine.textContent = S.me.name; mine.style.borderColor = S.me.colour;
   send({ type: "auth", token: S.token });
-});
+}
 $("chat-form").addEventListener("submit", (event) => {
   event.preventDefault();
   if (S.mine) sendRequest(); else status("draw a rectangle first");
@@ -264,6 +275,8 @@ view.addEventListener("load", () => { viewBusy = false; });
 view.addEventListener("error", () => { viewBusy = false; });
 setInterval(() => { if (!viewBusy) { viewBusy = true; view.src = `/view.jpg?t=${Date.now()}`; } }, 300);
 
+const saved = sessionStorage.getItem("camplan");
+if (saved) signIn(JSON.parse(saved));  // auth is sent again once the socket opens
 S.pano.addEventListener("load", draw);
 S.pano.src = "/panorama";
 window.addEventListener("resize", layout);
