@@ -204,3 +204,17 @@ def test_serve_refuses_bad_options_with_one_line(tmp_path, args, message):
     lines = [line for line in result.output.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith(message), result.output
     assert not db.exists()
+
+
+def test_old_selector_states_are_pruned(tmp_path):
+    from camplan.service.db import KEEP_STATES, StoredFrame
+
+    db = Database(tmp_path / "p.sqlite")
+    for cycle in range(1, KEEP_STATES + 6):
+        db.add_frame(StoredFrame(cycle, 1.0, 2.0, 3.0, 0.5, "grid", 0.0, [1], [0.5],
+                                 {"alpha": {"1": float(cycle)}}))
+    frames = db.frames(1000)
+    db.close()
+    assert [f.selector_state for f in frames[:5]] == [{}] * 5
+    assert frames[5].selector_state == {"alpha": {"1": 6.0}}
+    assert frames[-1].selector_state == {"alpha": {"1": float(KEEP_STATES + 5)}}

@@ -70,6 +70,8 @@ MIGRATIONS: tuple[str, ...] = (
     """,
 )
 
+#: frames that keep the selector state they left (older ones keep an empty state)
+KEEP_STATES = 100
 #: one colour per user, cycling (distinct on a dark and a light background)
 PALETTE = ("#e6194b", "#3cb44b", "#ffe119", "#4363d8", "#f58231", "#911eb4", "#46f0f0",
            "#f032e6", "#bcf60c", "#fabebe", "#008080", "#e6beff", "#9a6324", "#fffac8",
@@ -222,6 +224,10 @@ class Database:
                     (frame.cycle, frame.x, frame.y, frame.z, frame.value, frame.method,
                      frame.at, json.dumps(frame.users), json.dumps(frame.satisfaction),
                      json.dumps(frame.selector_state)))
+        # only the latest states are ever resumed from; older ones would grow the file by a
+        # weight per user per cycle
+        self._write("UPDATE frames SET selector_state = '{}' WHERE cycle <= ? AND "
+                    "selector_state != '{}'", (frame.cycle - KEEP_STATES,))
 
     def frames(self, limit: int = 50) -> list[StoredFrame]:
         """The last ``limit`` frames, oldest first."""
