@@ -53,7 +53,7 @@ class CycleState:
     frame: StoredFrame | None = None     # the last chosen frame
     next_at: float = 0.0                 # Unix time of the next cycle
     fault: str | None = None             # the last camera or cycle fault, None when healthy
-    compute_ms: float = 0.0              # FrameSelector.step time of the last cycle
+    compute_ms: float = 0.0              # FrameSelector.step wall time of the last cycle
     method: str = ""
     weights: dict[str, float] = field(default_factory=dict)
 
@@ -74,6 +74,7 @@ class MotionCycle:
         last = db.last_frame()
         if last is not None:  # resume the fairness weights where the last cycle left them
             self.selector = FrameSelector.from_state(last.selector_state, driver.limits)
+            self.selector.method, self.selector.metric = method, metric  # as now configured
         else:
             self.selector = FrameSelector(driver.limits, metric=metric, method=method,
                                           fairness=True)
@@ -126,7 +127,9 @@ class MotionCycle:
             rects = np.array([r.rect for r in requests], dtype=float)
             ids = [str(r.user_id) for r in requests]
             batch = Requests.from_rects(rects)
+            step_started = time.perf_counter()
             result = await asyncio.to_thread(self.selector.step, batch, ids)
+            compute_ms = 1000.0 * (time.perf_counter() - step_started)
             frame = self.driver.limits.clip(result.frame)
             stored = StoredFrame(cycle=self.state.cycle, x=frame.x, y=frame.y, z=frame.z,
                                  value=float(result.value), method=result.method,
@@ -135,7 +138,7 @@ class MotionCycle:
                                  selector_state=self.selector.state())
             self.db.add_frame(stored)  # before moving: the history is the truth on restart
             self.state.frame, self.state.method = stored, result.method
-            self.state.compute_ms = 1000.0 * result.seconds
+            self.state.compute_ms = compute_ms
             self.state.weights = self.selector.weights
             self.state.fault = await self._command(frame)
         if self.state.cycle + 1 - self.image >= self.voting.cycles:
