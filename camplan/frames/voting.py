@@ -227,7 +227,8 @@ def consensus(votels, extent: Extent, sigma=10.0, r: float = 0.10,
 
 def leadership_terms(voter: np.ndarray, times: np.ndarray, in_region: np.ndarray,
                      duration: float) -> tuple[np.ndarray, np.ndarray]:
-    """The per-image leadership term ((T − t_i)/T)·I_i of every voter (000 §6.3.2), O(n).
+    """The per-image leadership term ((T − t_i)/T)·I_i of every voter (000 §6.3.2): one sort
+    of the v votels by (voter, time), O(v log v), then O(v) vectorized passes.
 
     voter: (v,) integer voter index of each votel of the image, in any order; times: (v,)
     seconds since the image opened, in [0, T]; in_region: (v,) whether that votel lies in the
