@@ -84,6 +84,7 @@ async def run_clients(url: str, users: int, cycles: int, seed: int, deadline: fl
     latencies: list[float] = []
     compute: dict[int, float] = {}
     served: dict[int, int] = {}
+    methods: set[str] = set()
     done = asyncio.Event()
     full_cycles: set[int] = set()
     finished = [0]
@@ -107,6 +108,7 @@ async def run_clients(url: str, users: int, cycles: int, seed: int, deadline: fl
                 if message["served"] == users:
                     latencies.append(received - message["sent_at"])
                     compute[cycle] = message["compute_ms"]
+                    methods.add(message["frame"]["method"])
                     full_cycles.add(cycle)
                     seen += 1
                 served[cycle] = message["served"]
@@ -136,7 +138,7 @@ async def run_clients(url: str, users: int, cycles: int, seed: int, deadline: fl
     connected = time.time() - started
     await asyncio.wait_for(asyncio.gather(*tasks), timeout=max(1.0, deadline - time.time()))
     return {"latencies": np.array(latencies), "compute": compute, "connected_s": connected,
-            "full_cycles": sorted(full_cycles), "served": served}
+            "full_cycles": sorted(full_cycles), "served": served, "methods": sorted(methods)}
 
 
 def measure(users: int, method: str, cycles: int, cycle: float, seed: int,
@@ -200,7 +202,9 @@ def main() -> None:
         lat = r["latencies"] * 1000
         compute = [r["compute"][c] for c in r["full_cycles"][1:]] or \
             [r["compute"][c] for c in r["full_cycles"]]  # the first may include JIT loading
-        rows.append([users, method, len(r["full_cycles"]), f"{r['connected_s']:.1f}",
+        ran = ", ".join(r["methods"])
+        rows.append([users, method if ran in ("", method) else f"{method} → {ran}",
+                     len(r["full_cycles"]), f"{r['connected_s']:.1f}",
                      f"{np.median(compute):.1f}" if compute else "–",
                      f"{max(compute):.1f}" if compute else "–",
                      f"{np.percentile(lat, 50):.0f}" if lat.size else "–",
