@@ -1,0 +1,85 @@
+"""Combinatorial Benders cuts for weighted coverage with k = 1 (Cordeau, Furini & Ljubić 2019).
+
+The coverage function of a 0/1 matrix A (M × N) with row weights w ≥ 0, restricted to a block
+B of rows, is
+
+    f_B(y) = Σ_{j∈B} w_j · min(1, Σ_i a_ji y_i),        y ∈ [0, 1]^N,
+
+concave and piecewise linear. The master problem keeps one variable θ_B ≤ f_B(y) per block;
+the Benders subproblem of a point y* is solved in closed form (no LP): every row with
+coverage s_j = a_j·y* ≥ 1 takes the constant piece 1, every other row the linear piece, which
+gives the cut (a supporting hyperplane of f_B at y*, the optimality cut of the LP subproblem)
+
+    θ_B ≤ Σ_{j∈B, s_j≥1} w_j + Σ_i y_i · Σ_{j∈B, s_j<1} w_j a_ji.
+
+It is valid for every y ∈ [0, 1]^N because each row's min(1, ·) is at most either piece; at an
+integer y it is tight, so θ_B = f_B(y) exactly. All blocks are separated at once with two
+sparse products (no loop over rows or pairs).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = ["CoverageBlocks"]
+
+#: A row counts as covered when its coverage reaches 1 − COVERED (the LP's tolerance).
+COVERED = 1e-9
+
+
+class CoverageBlocks:
+    """The rows of a coverage matrix split into contiguous blocks, and their Benders cuts.
+
+    ``matrix``: (M, N) CSR 0/1; ``weights``: (M,) ≥ 0; ``blocks``: how many θ variables
+    (at most M). Rows are split into blocks of nearly equal total weight, in their order
+    (a study numbers its samples along space, so a block is a region of the floor).
+    """
+
+    def __init__(self, matrix: sp.csr_matrix, weights: np.ndarray, blocks: int) -> None:
+        self.matrix = sp.csr_matrix(matrix, dtype=np.float64)
+        self.weights = np.asarray(weights, dtype=np.float64)
+        n_rows = self.matrix.shape[0]
+        blocks = int(max(1, min(blocks, n_rows)))
+        cumulative = np.cumsum(self.weights)
+        total = cumulative[-1] if n_rows else 0.0
+        if total > 0:
+            label = np.minimum((cumulative - self.weights) * blocks // total, blocks - 1)
+        else:
+            label = np.arange(n_rows) * blocks // max(n_rows, 1)
+        _, label = np.unique(label.astype(np.int64), return_inverse=True)
+        self.label = label.ravel()
+        self.n_blocks = int(self.label.max()) + 1 if n_rows else 0
+        #: (n_blocks, M) sparse block membership scaled by the weights.
+        self.weighted_membership = sp.csr_matrix(
+            (self.weights, (self.label, np.arange(n_rows))), shape=(self.n_blocks, n_rows))
+        #: (n_blocks,) Σ w over each block: θ_B's upper bound.
+        self.block_weight = np.bincount(self.label, weights=self.weights,
+                                        minlength=self.n_blocks)
+        self._transpose = self.matrix.T.tocsr()
+
+    def coverage(self, y: np.ndarray) -> np.ndarray:
+        """(M,) Σ_i a_ji y_i."""
+        return self.matrix @ np.asarray(y, dtype=np.float64)
+
+    def values(self, y: np.ndarray) -> np.ndarray:
+        """(n_blocks,) f_B(y)."""
+        capped = np.minimum(self.coverage(y), 1.0)
+        return self.weighted_membership @ capped
+
+    def cuts(self, y: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
+        """The cuts at y: (constants (n_blocks,), coefficients (n_blocks, N) CSR) such that
+        θ_B ≤ constant_B + coefficient_B · y' for every y' ∈ [0, 1]^N, with equality at y' = y
+        (so constant_B + coefficient_B · y = f_B(y))."""
+        covered = self.coverage(y) >= 1.0 - COVERED
+        constants = np.bincount(self.label[covered], weights=self.weights[covered],
+                                minlength=self.n_blocks)
+        open_weights = self.weighted_membership @ sp.diags((~covered).astype(np.float64))
+        coefficients = (open_weights @ self.matrix).tocsr()
+        coefficients.eliminate_zeros()
+        return constants, coefficients
+
+    def initial_cuts(self) -> sp.csr_matrix:
+        """(n_blocks, N) coefficients of the cut at y = 0 (no row covered): θ_B ≤ Σ_i y_i ·
+        Σ_{j∈B} w_j a_ji, the aggregated linking constraints."""
+        return (self.weighted_membership @ self.matrix).tocsr()

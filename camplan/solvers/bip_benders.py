@@ -1,0 +1,356 @@
+"""``bip-benders``: branch-and-Benders-cut for max coverage and partial set covering (k = 1).
+
+After Cordeau, Furini & Ljubić, "Benders decomposition for very large scale partial set
+covering and maximal covering location problems", EJOR 275 (2019). The master problem holds
+only the candidate variables y (N) and one θ_B per block of target rows
+(`camplan.solvers._benders_cuts`); the coverage variables x (M) of the compact model never
+appear. θ_B ≤ f_B(y) (the weight of block B that y covers) is enforced by a SCIP constraint
+handler (PySCIPOpt) that separates the closed-form Benders cut — no LP subproblem — at
+fractional LP points (``conssepalp``), at integral ones (``consenfolp``), checks candidate
+solutions of every heuristic (``conscheck``) and pseudo solutions (``consenfops``), and locks
+θ upwards and y downwards (``conslock``) so that SCIP's presolve stays valid.
+
+- FIX: maximize Σ_B θ_B − σ Σ y_i subject to cameras, budget, location / exactly-one groups
+  and forced-in / forced-out candidates (the maximal covering location problem).
+- MIN with a coverage fraction p: minimize Σ cost_i y_i subject to Σ_B θ_B ≥ p Σ ρ_j and the
+  same packing constraints (the partial set covering problem).
+
+k ≥ 2, fractional (partial-coverage) entries, MIN without p (plain set covering: every row is
+its own constraint, so the compact ``bip`` is the right model) and the optional families are
+not handled: `supports` says so and `solve` raises `UnsupportedProblemError`. Before the
+model is built, identical rows are collapsed, dominated candidates forced out
+(`camplan.problems.reductions`) and the coverage-aware presolve of
+`camplan.problems.presolve` applied; the placement is evaluated on the original problem.
+The bound is SCIP's dual bound; at a time limit or on Ctrl-C (`camplan.interrupt`, through
+SCIP's interrupt) the incumbent comes back with its bound and gap.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from camplan import interrupt
+from camplan.problems import Problem
+from camplan.problems.presolve import presolve
+from camplan.problems.reductions import lift, without_dominated
+from camplan.solvers._benders_cuts import CoverageBlocks
+from camplan.solvers._repair import round_and_repair
+from camplan.solvers.base import (
+    Capabilities,
+    Clock,
+    Solver,
+    SolveResult,
+    UnsupportedProblemError,
+    register,
+)
+
+__all__ = ["BipBenders"]
+
+#: Features the master problem models; everything else is refused up front.
+FEATURES = frozenset({"costs", "cameras", "budget", "coverage", "penalty", "weights", "groups",
+                      "exactly_one", "forced"})
+
+STATUS_MAP = {
+    "optimal": "optimal", "gaplimit": "optimal", "timelimit": "time_limit",
+    "userinterrupt": "time_limit", "nodelimit": "time_limit", "memlimit": "time_limit",
+    "sollimit": "time_limit", "stallnodelimit": "time_limit", "totalnodelimit": "time_limit",
+    "bestsollimit": "time_limit", "restartlimit": "time_limit", "infeasible": "infeasible",
+}
+
+#: Relative violation above which a cut is added (θ_B − f_B > VIOLATION · max(1, W_B)).
+VIOLATION = 1e-6
+
+
+def _handler_classes():
+    """The PySCIPOpt plugin classes (defined lazily: pyscipopt is imported on first use)."""
+    from pyscipopt import SCIP_EVENTTYPE, SCIP_RESULT, Conshdlr, Eventhdlr
+
+    class BendersHandler(Conshdlr):
+        """θ_B ≤ f_B(y) for every block, by combinatorial Benders cuts."""
+
+        def __init__(self, blocks: CoverageBlocks, y: list, theta: list) -> None:
+            self.blocks, self.y, self.theta = blocks, y, theta
+            self.tolerance = VIOLATION * np.maximum(blocks.block_weight, 1.0)
+            self.cuts_added = 0
+            self.rounds = 0
+            self._transformed: tuple[list, list] | None = None
+
+        def _point(self, solution) -> tuple[np.ndarray, np.ndarray]:
+            value = self.model.getSolVal
+            y = np.clip([value(solution, v) for v in self.y], 0.0, 1.0)
+            return y, np.array([value(solution, v) for v in self.theta])
+
+        def _violated(self, solution) -> tuple[np.ndarray, np.ndarray, Any, np.ndarray]:
+            y, theta = self._point(solution)
+            constants, coefficients = self.blocks.cuts(y)
+            values = constants + coefficients @ y
+            return np.flatnonzero(theta - values > self.tolerance), constants, coefficients, y
+
+        def _separate(self, force: bool) -> dict:
+            if interrupt.requested():
+                self.model.interruptSolve()
+            violated, constants, coefficients, _ = self._violated(None)
+            if not violated.size:
+                return {"result": SCIP_RESULT.FEASIBLE if force else SCIP_RESULT.DIDNOTFIND}
+            if self._transformed is None:
+                get = self.model.getTransformedVar
+                self._transformed = ([get(v) for v in self.y], [get(v) for v in self.theta])
+            y_vars, theta_vars = self._transformed
+            self.rounds += 1
+            cutoff = False
+            for block in violated:
+                row = self.model.createEmptyRowUnspec(
+                    name=f"benders_{self.cuts_added}", lhs=None, rhs=float(constants[block]),
+                    local=False, removable=True)
+                self.model.cacheRowExtensions(row)
+                self.model.addVarToRow(row, theta_vars[block], 1.0)
+                start, end = coefficients.indptr[block], coefficients.indptr[block + 1]
+                for column, coefficient in zip(coefficients.indices[start:end],
+                                               coefficients.data[start:end], strict=True):
+                    self.model.addVarToRow(row, y_vars[column], -float(coefficient))
+                self.model.flushRowExtensions(row)
+                self.model.addPoolCut(row)
+                cutoff |= bool(self.model.addCut(row, forcecut=force))
+                self.model.releaseRow(row)
+                self.cuts_added += 1
+            return {"result": SCIP_RESULT.CUTOFF if cutoff else SCIP_RESULT.SEPARATED}
+
+        def conssepalp(self, constraints, nusefulconss):
+            return self._separate(force=False)
+
+        def consenfolp(self, constraints, nusefulconss, solinfeasible):
+            return self._separate(force=True)
+
+        def consenfops(self, constraints, nusefulconss, solinfeasible, objinfeasible):
+            violated = self._violated(None)[0]
+            return {"result": SCIP_RESULT.SOLVELP if violated.size else SCIP_RESULT.FEASIBLE}
+
+        def conscheck(self, constraints, solution, checkintegrality, checklprows, printreason,
+                      completely):
+            violated = self._violated(solution)[0]
+            return {"result": SCIP_RESULT.INFEASIBLE if violated.size else SCIP_RESULT.FEASIBLE}
+
+        def conslock(self, constraint, locktype, nlockspos, nlocksneg):
+            # θ_B ≤ f_B(y), f_B increasing in y: raising θ or lowering y can violate it.
+            for variable in self.theta:
+                self.model.addVarLocksType(variable, locktype, nlocksneg, nlockspos)
+            for variable in self.y:
+                self.model.addVarLocksType(variable, locktype, nlockspos, nlocksneg)
+
+    class ProgressHandler(Eventhdlr):
+        """The trace (seconds, incumbent, bound) at every new incumbent; Ctrl-C → interrupt."""
+
+        def __init__(self, clock: Clock) -> None:
+            self.clock, self.rows = clock, []
+
+        def eventinit(self):
+            self.model.catchEvent(SCIP_EVENTTYPE.BESTSOLFOUND | SCIP_EVENTTYPE.NODESOLVED, self)
+
+        def eventexit(self):
+            self.model.dropEvent(SCIP_EVENTTYPE.BESTSOLFOUND | SCIP_EVENTTYPE.NODESOLVED, self)
+
+        def eventexec(self, event):
+            if interrupt.requested():
+                self.model.interruptSolve()
+            if event.getType() == SCIP_EVENTTYPE.BESTSOLFOUND:
+                self.rows.append((self.clock.elapsed(), float(self.model.getPrimalbound()),
+                                  float(self.model.getDualbound())))
+
+    return BendersHandler, ProgressHandler
+
+
+@register
+class BipBenders(Solver):
+    """Branch-and-Benders-cut with SCIP (see the module docstring).
+
+    Parameters
+    ----------
+    blocks:
+        Number of θ variables (target blocks; None: about one per 500 collapsed rows, between
+        1 and 256). More blocks give each cut less to summarize (fewer rounds), fewer give a
+        smaller master LP.
+    gap:
+        Relative gap at which SCIP stops and reports optimal (default 1e-4, as ``bip``).
+    warm_start:
+        A placement (indices or a mask) handed to SCIP as its first incumbent.
+    presolve:
+        Apply `camplan.problems.presolve` (collapsing, dominance, two-row inequalities) first.
+    symmetry:
+        Break the candidate symmetries `camplan.problems.symmetry` finds (orbit ordering
+        constraints) — exact; off by default.
+    verbose:
+        Print SCIP's log.
+    scip_params:
+        Further SCIP parameters by name, e.g. ``{"separating/maxroundsroot": 20}``.
+
+    ``info``: ``collapsed_rows``, ``blocks``, ``cuts``, ``separation_rounds``, ``nodes``,
+    ``presolve`` (what the presolve did), ``native_status``.
+    """
+
+    name = "bip-benders"
+    capabilities = Capabilities(senses=frozenset({"min", "fix"}), features=FEATURES,
+                                exact=True, has_bound=True, deterministic=True)
+    status_map = STATUS_MAP
+    requires = (("pyscipopt", "pyscipopt"),)
+
+    def __init__(self, blocks: int | None = None, gap: float = 1e-4, warm_start: Any = None,
+                 presolve: bool = True, symmetry: bool = False, verbose: bool = False,
+                 scip_params: dict[str, Any] | None = None) -> None:
+        if blocks is not None and (not isinstance(blocks, int | np.integer) or blocks < 1):
+            raise ValueError(f"blocks must be None or an integer >= 1, got {blocks!r}")
+        if not (np.isfinite(gap) and gap >= 0):
+            raise ValueError(f"gap must be a finite number >= 0, got {gap!r}")
+        self.blocks = None if blocks is None else int(blocks)
+        self.gap = float(gap)
+        self.warm_start = warm_start
+        self.presolve = bool(presolve)
+        self.symmetry = bool(symmetry)
+        self.verbose = bool(verbose)
+        self.scip_params = dict(scip_params or {})
+
+    @classmethod
+    def supports(cls, problem: Problem) -> tuple[bool, str]:
+        ok, why = super().supports(problem)
+        if not ok:
+            return ok, why
+        if problem.k != 1:
+            return False, (f"solver {cls.name!r} solves k = 1 only (for k >= 2 the Benders "
+                           "subproblem is not integral); use 'bip'")
+        if problem.sense == "min" and problem.coverage is None:
+            return False, (f"solver {cls.name!r} solves MIN with a coverage fraction p "
+                           "(partial set covering); plain set covering is 'bip'")
+        return True, ""
+
+    def _solve(self, problem: Problem, time_limit: float | None, seed: int,
+               clock: Clock) -> SolveResult:
+        import pyscipopt
+
+        if self.presolve:
+            reduced, report = presolve(problem)
+            dominator = report.dominator
+        else:
+            reduced, _ = problem.collapsed()
+            reduced, dominator = without_dominated(reduced)
+            report = None
+        keep = np.flatnonzero(reduced.weights > 0)
+        if keep.size < reduced.n_targets:
+            reduced = reduced.select_targets(keep)
+        if reduced.n_targets == 0:
+            raise UnsupportedProblemError(f"solver {self.name!r}: no target row has a weight")
+        n_blocks = self.blocks or int(np.clip(reduced.n_targets // 500, 1, 256))
+        blocks = CoverageBlocks(reduced.matrix, reduced.weights, n_blocks)
+        model = pyscipopt.Model("camplan-benders")
+        if not self.verbose:
+            model.hideOutput()
+        n = reduced.n_candidates
+        lower = np.zeros(n)
+        lower[reduced.forced_in] = 1.0
+        upper = np.ones(n)
+        upper[reduced.forced_out] = 0.0
+        fix = reduced.sense == "fix"
+        y = [model.addVar(f"y{i}", vtype="B", lb=lower[i], ub=upper[i],
+                          obj=-reduced.penalty if fix else float(reduced.costs[i]))
+             for i in range(n)]
+        theta = [model.addVar(f"theta{b}", vtype="C", lb=0.0, ub=float(blocks.block_weight[b]),
+                              obj=1.0 if fix else 0.0) for b in range(blocks.n_blocks)]
+        model.setMaximize() if fix else model.setMinimize()
+        _packing(model, reduced, y)
+        if not fix:
+            total = float(problem.weights.sum())
+            model.addCons(pyscipopt.quicksum(theta) >= reduced.coverage * total - 1e-9 * total,
+                          name="fraction")
+        initial = blocks.initial_cuts()
+        for b in range(blocks.n_blocks):
+            start, end = initial.indptr[b], initial.indptr[b + 1]
+            model.addCons(theta[b] <= pyscipopt.quicksum(
+                float(c) * y[i] for i, c in zip(initial.indices[start:end],
+                                                initial.data[start:end], strict=True)),
+                name=f"link{b}")
+        if self.symmetry:
+            from camplan.problems.symmetry import ordering_pairs
+
+            for first, second in ordering_pairs(reduced):
+                model.addCons(y[first] >= y[second], name=f"orbit_{first}_{second}")
+        handler_class, progress_class = _handler_classes()
+        handler = handler_class(blocks, y, theta)
+        model.includeConshdlr(handler, "camplan_benders", "combinatorial Benders cuts",
+                              sepapriority=1_000_000, enfopriority=-1_000_000,
+                              chckpriority=-1_000_000, sepafreq=1, propfreq=-1, eagerfreq=-1,
+                              needscons=True)
+        constraint = model.createCons(handler, "coverage", initial=True, separate=True,
+                                      enforce=True, check=True, propagate=False,
+                                      removable=False)
+        model.addPyCons(constraint)
+        progress = progress_class(clock)
+        model.includeEventhdlr(progress, "camplan_progress", "trace and Ctrl-C")
+        model.setParam("limits/gap", self.gap)
+        model.setParam("randomization/randomseedshift", int(seed % 2_147_483_647))
+        model.setParam("display/verblevel", 4 if self.verbose else 0)
+        for key, value in self.scip_params.items():
+            model.setParam(key, value)
+        start_placement = None
+        if self.warm_start is not None:
+            start_placement = lift(np.flatnonzero(problem.mask(self.warm_start)), dominator)
+            if reduced.is_feasible(start_placement):
+                solution = model.createSol()
+                mask = reduced.mask(start_placement).astype(np.float64)
+                for i in range(n):
+                    model.setSolVal(solution, y[i], mask[i])
+                for b, value in enumerate(blocks.values(mask)):
+                    model.setSolVal(solution, theta[b], float(value))
+                model.addSol(solution, free=True)
+            else:
+                start_placement = None
+        remaining = clock.remaining()
+        if remaining is not None:
+            model.setParam("limits/time", remaining)
+        model.optimize()
+
+        native = model.getStatus()
+        status = self.status_map.get(native, "error")
+        chosen = None
+        if model.getNSols():
+            best = model.getBestSol()
+            chosen = np.flatnonzero([model.getSolVal(best, v) > 0.5 for v in y])
+        bound = float(model.getDualbound()) if status in ("optimal", "time_limit") else None
+        if bound is not None and not np.isfinite(bound):
+            bound = None
+        message = ""
+        if chosen is None and status == "time_limit":
+            fallback = round_and_repair(problem)
+            if problem.is_feasible(fallback):
+                chosen = fallback
+                message = "SCIP had no incumbent at the time limit; greedy placement returned"
+        if native == "userinterrupt":
+            message = "stopped on request (Ctrl-C)" if interrupt.requested() else native
+        if status == "infeasible":
+            message = "SCIP proved the problem infeasible"
+        info = {
+            "native_status": native, "rows": problem.n_targets,
+            "collapsed_rows": reduced.n_targets, "blocks": blocks.n_blocks,
+            "cuts": handler.cuts_added, "separation_rounds": handler.rounds,
+            "nodes": int(model.getNNodes()),
+            "dominated_candidates": int(np.count_nonzero(dominator != -1)),
+            "warm_start_objective": None if start_placement is None
+            else problem.objective(start_placement),
+            "presolve": "off" if report is None else report.summary(),
+        }
+        return self.finish(problem, clock, chosen, status, bound, progress.rows, message, info)
+
+
+def _packing(model, problem: Problem, y: list) -> None:
+    """Cameras, budget, location and exactly-one groups as linear constraints on y."""
+    from pyscipopt import quicksum
+
+    if problem.cameras is not None:
+        model.addCons(quicksum(y) <= problem.cameras, name="cameras")
+    if problem.budget is not None:
+        model.addCons(quicksum(float(c) * v for c, v in zip(problem.costs, y, strict=True))
+                      <= problem.budget + 1e-9, name="budget")
+    for name, matrix, exact in (("group", problem.groups, False),
+                                ("exactly_one", problem.exactly_one, True)):
+        for g in range(matrix.shape[0]):
+            members = quicksum(y[i] for i in matrix.indices[matrix.indptr[g]:matrix.indptr[g + 1]])
+            model.addCons(members == 1 if exact else members <= 1, name=f"{name}{g}")
