@@ -59,6 +59,9 @@ STATUS_MAP = {
     "bestsollimit": "time_limit", "restartlimit": "time_limit", "infeasible": "infeasible",
 }
 
+#: Weight of the LP point in the in-out separation point (the rest is the core point).
+STABILIZATION = 0.5
+
 #: Relative violation above which a cut is added (θ_B − f_B > VIOLATION · max(1, W_B)).
 VIOLATION = 1e-6
 
@@ -75,6 +78,9 @@ def _handler_classes():
             self.tolerance = VIOLATION * np.maximum(blocks.block_weight, 1.0)
             self.cuts_added = 0
             self.rounds = 0
+            #: In-out stabilization (Ben-Ameur & Neto 2007) at the root: cuts are taken at a
+            #: point between the LP solution and this interior "core" point.
+            self.core: np.ndarray | None = None
             self._transformed: tuple[list, list] | None = None
 
         def _point(self, solution) -> tuple[np.ndarray, np.ndarray]:
@@ -91,7 +97,16 @@ def _handler_classes():
         def _separate(self, force: bool) -> dict:
             if interrupt.requested():
                 self.model.interruptSolve()
-            violated, constants, coefficients, _ = self._violated(None)
+            violated = np.zeros(0, np.int64)
+            if not force and self.core is not None and self.model.getDepth() == 0:
+                y, theta = self._point(None)
+                point = STABILIZATION * y + (1.0 - STABILIZATION) * self.core
+                self.core = point
+                constants, coefficients = self.blocks.cuts(point)
+                violated = np.flatnonzero(theta - (constants + coefficients @ y)
+                                          > self.tolerance)
+            if not violated.size:
+                violated, constants, coefficients, _ = self._violated(None)
             if not violated.size:
                 return {"result": SCIP_RESULT.FEASIBLE if force else SCIP_RESULT.DIDNOTFIND}
             if self._transformed is None:
@@ -112,7 +127,7 @@ def _handler_classes():
                     self.model.addVarToRow(row, y_vars[column], -float(coefficient))
                 self.model.flushRowExtensions(row)
                 self.model.addPoolCut(row)
-                cutoff |= bool(self.model.addCut(row, forcecut=force))
+                cutoff |= bool(self.model.addCut(row, forcecut=True))
                 self.model.releaseRow(row)
                 self.cuts_added += 1
             return {"result": SCIP_RESULT.CUTOFF if cutoff else SCIP_RESULT.SEPARATED}
@@ -275,6 +290,7 @@ class BipBenders(Solver):
                 model.addCons(y[first] >= y[second], name=f"orbit_{first}_{second}")
         handler_class, progress_class = _handler_classes()
         handler = handler_class(blocks, y, theta)
+        handler.core = _core_point(reduced)
         model.includeConshdlr(handler, "camplan_benders", "combinatorial Benders cuts",
                               sepapriority=1_000_000, enfopriority=-1_000_000,
                               chckpriority=-1_000_000, sepafreq=1, propfreq=-1, eagerfreq=-1,
@@ -288,6 +304,10 @@ class BipBenders(Solver):
         model.setParam("limits/gap", self.gap)
         model.setParam("randomization/randomseedshift", int(seed % 2_147_483_647))
         model.setParam("display/verblevel", 4 if self.verbose else 0)
+        # The cmir aggregation separator spends most of the root on the dense Benders rows
+        # and finds little there; the Benders cuts themselves are forced past the cut
+        # selector (they are nearly parallel, and each one closes a block's own gap).
+        model.setParam("separating/aggregation/freq", -1)
         for key, value in self.scip_params.items():
             model.setParam(key, value)
         start_placement = None
@@ -307,6 +327,8 @@ class BipBenders(Solver):
         if remaining is not None:
             model.setParam("limits/time", remaining)
         model.optimize()
+        if self.verbose:
+            model.printStatistics()
 
         native = model.getStatus()
         status = self.status_map.get(native, "error")
@@ -338,6 +360,23 @@ class BipBenders(Solver):
             "presolve": "off" if report is None else report.summary(),
         }
         return self.finish(problem, clock, chosen, status, bound, progress.rows, message, info)
+
+
+def _core_point(problem: Problem) -> np.ndarray:
+    """An interior point of the candidate polytope for in-out separation: every usable
+    candidate at the same fraction, so that the camera limit / budget / groups hold."""
+    usable = np.ones(problem.n_candidates)
+    usable[problem.forced_out] = 0.0
+    fraction = 0.5
+    if problem.cameras is not None and usable.sum():
+        fraction = min(fraction, problem.cameras / usable.sum())
+    if problem.budget is not None and problem.costs @ usable > 0:
+        fraction = min(fraction, problem.budget / (problem.costs @ usable))
+    if problem.groups.shape[0]:
+        fraction = min(fraction, 1.0 / max(float((problem.groups @ usable).max()), 1.0))
+    core = fraction * usable
+    core[problem.forced_in] = 1.0
+    return core
 
 
 def _packing(model, problem: Problem, y: list) -> None:
