@@ -34,10 +34,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from camplan.problems.problem import Problem
 from camplan.problems.reductions import without_dominated
 
-__all__ = ["MAX_PAIRWISE", "MAX_ROW_PAIRWISE", "PresolveReport", "column_dominators", "dominated_rows", "presolve"]
+__all__ = ["MAX_PAIRWISE", "MAX_ROW_PAIRWISE", "PresolveReport", "column_dominators",
+           "dominated_rows", "presolve"]
 
 #: Column dominance builds the (N, N) overlap AᵀA; above this many candidates it is skipped.
 MAX_PAIRWISE = 5000
