@@ -141,6 +141,9 @@ def test_time_limit_is_honoured(solver):
     if not capabilities(solver).time_limit:
         pytest.skip(f"{solver} has no time limit")
     problem = hard_instance()
+    supported, reason = solvers.get_solver(solver).supports(problem)
+    if not supported:
+        pytest.skip(reason)
     result = solvers.solve(problem, solver=solver, time_limit=TIME_LIMIT, seed=0)
     assert result.seconds <= TIME_LIMIT + TIME_SLACK
     allowed = ("time_limit", "optimal") if capabilities(solver).exact else \

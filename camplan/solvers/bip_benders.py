@@ -189,7 +189,8 @@ class BipBenders(Solver):
     gap:
         Relative gap at which SCIP stops and reports optimal (default 1e-4, as ``bip``).
     warm_start:
-        A placement (indices or a mask) handed to SCIP as its first incumbent.
+        A placement (indices or a mask) handed to SCIP as its first incumbent, or "greedy"
+        for the greedy placement of `camplan.solvers._repair`.
     presolve:
         Apply `camplan.problems.presolve` (collapsing, dominance, two-row inequalities) first.
     symmetry:
@@ -213,6 +214,8 @@ class BipBenders(Solver):
     def __init__(self, blocks: int | None = None, gap: float = 1e-4, warm_start: Any = None,
                  presolve: bool = True, symmetry: bool = False, verbose: bool = False,
                  scip_params: dict[str, Any] | None = None) -> None:
+        if isinstance(warm_start, str) and warm_start != "greedy":
+            raise ValueError(f"warm_start must be a placement or 'greedy', got {warm_start!r}")
         if blocks is not None and (not isinstance(blocks, int | np.integer) or blocks < 1):
             raise ValueError(f"blocks must be None or an integer >= 1, got {blocks!r}")
         if not (np.isfinite(gap) and gap >= 0):
@@ -312,7 +315,9 @@ class BipBenders(Solver):
             model.setParam(key, value)
         start_placement = None
         if self.warm_start is not None:
-            start_placement = lift(np.flatnonzero(problem.mask(self.warm_start)), dominator)
+            given = (round_and_repair(problem) if isinstance(self.warm_start, str)
+                     and self.warm_start == "greedy" else self.warm_start)
+            start_placement = lift(np.flatnonzero(problem.mask(given)), dominator)
             if reduced.is_feasible(start_placement):
                 solution = model.createSol()
                 mask = reduced.mask(start_placement).astype(np.float64)
