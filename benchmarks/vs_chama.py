@@ -7,15 +7,23 @@ solver; here HiGHS through Pyomo's ``appsi_highs`` interface (or ``highs``, whic
 Pyomo offers), so both sides use the same HiGHS (highspy). Instances: every bundled study's
 FIX problem (the requirement's m, or m = 8 for studies that ask for a coverage instead) and
 synthetic wall-camera rooms of growing size. Both get the same time limit; a run that hits it
-reports its incumbent and bound. Writes ``results/vs_chama.md``.
+reports its incumbent and bound. ``bip-benders`` (branch-and-Benders-cut, SCIP) runs beside
+``bip`` on every k = 1 instance.
+
+``--large`` adds k = 1 instances with about 10⁴, 10⁵ (and, with ``--huge``, 10⁶) target
+rows *after collapsing* (`hall`): a 40 m hall with 640 wall candidates of random reach and
+16 target orientations. They are collapsed before anyone sees them, so all three solve the
+same rows. Writes ``results/vs_chama.md``.
 
     pip install -e ".[bench]"        # chama, pyomo
     python benchmarks/vs_chama.py [--time-limit 60] [--studies room10 lab ...] [--no-synthetic]
+                                  [--no-studies] [--large [--large-time-limit 120] [--huge]]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -92,9 +100,9 @@ def run_chama(problem: Problem, solver: str, time_limit: float) -> dict:
             "feasible": bool(problem.is_feasible(chosen))}
 
 
-def run_camplan(problem: Problem, time_limit: float) -> dict:
+def run_camplan(problem: Problem, time_limit: float, solver: str = "bip") -> dict:
     start = time.perf_counter()
-    result = solve(problem, solver="bip", time_limit=time_limit)
+    result = solve(problem, solver=solver, time_limit=time_limit)
     return {"seconds": time.perf_counter() - start, "objective": result.objective,
             "bound": result.bound, "status": result.status, "trace": result.trace,
             "dominated": result.info.get("dominated_candidates"),
@@ -130,9 +138,48 @@ def synthetic(size: int, seed: int = 0) -> Problem:
                                  cameras=max(size // 2, 2), groups=np.array(locations))
 
 
-def instances(names: list[str] | None, with_synthetic: bool) -> list[tuple[str, Problem]]:
+def hall(positions: int, size: float = 40.0, orientations: int = 16, seed: int = 0,
+         chunk: int = 20_000) -> Problem:
+    """k = 1 FIX in a ``size`` m square hall, collapsed: a wall location every metre with 4
+    yaws (60° field of view, reach uniform in [6, 12] m per candidate), ``positions`` random
+    target positions × ``orientations`` facings (seen from the front half-plane only); m =
+    size / 2 cameras, one per location. Built in chunks of positions (memory ~ chunk × N)."""
+    rng = np.random.default_rng(seed)
+    ticks = np.arange(0.5, size, 1.0)
+    walls = [(np.c_[ticks, np.zeros_like(ticks)], np.pi / 2),
+             (np.c_[ticks, np.full_like(ticks, size)], -np.pi / 2),
+             (np.c_[np.zeros_like(ticks), ticks], 0.0),
+             (np.c_[np.full_like(ticks, size), ticks], np.pi)]
+    offsets = np.linspace(-np.pi / 3, np.pi / 3, 4)
+    cameras = np.concatenate([np.repeat(points, 4, axis=0) for points, _ in walls])
+    yaws = np.concatenate([np.tile(facing + offsets, len(points)) for points, facing in walls])
+    locations = np.arange(yaws.size) // 4
+    reach = rng.uniform(6.0, 12.0, yaws.size)
+    targets = rng.uniform(0, size, (positions, 2))
+    facings = np.arange(orientations) * 2 * np.pi / orientations
+    pieces = []
+    for start in range(0, positions, chunk):
+        delta = cameras[None] - targets[start:start + chunk, None]  # target → camera
+        distance = np.hypot(delta[..., 0], delta[..., 1])
+        towards = np.arctan2(delta[..., 1], delta[..., 0])
+        bearing = (towards + np.pi - yaws[None] + np.pi) % (2 * np.pi) - np.pi
+        seen = (distance < reach[None]) & (np.abs(bearing) < np.pi / 6)
+        pieces += [sp.csr_matrix(seen & (np.cos(towards - facing) > 0)) for facing in facings]
+    matrix = sp.vstack(pieces).tocsr().astype(np.float64)
+    problem = Problem.from_coverage(matrix, "fix", k=1, cameras=int(size // 2),
+                                    groups=locations)
+    return problem.collapsed()[0]
+
+
+#: Target positions of `hall` giving about 10⁴, 10⁵ and 10⁶ collapsed rows.
+LARGE = {"hall ~10⁴ rows": 1_400, "hall ~10⁵ rows": 40_000}
+HUGE = {"hall ~10⁶ rows (80 m)": 400_000}
+
+
+def instances(names: list[str] | None, with_synthetic: bool,
+              with_studies: bool = True) -> list[tuple[str, Problem]]:
     found = []
-    for path in sorted(ENVIRONMENTS.glob("*.yaml")):
+    for path in sorted(ENVIRONMENTS.glob("*.yaml")) if with_studies else []:
         if names and path.stem not in names:
             continue
         study = camplan.load_study(path)
@@ -160,22 +207,42 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=60.0)
     parser.add_argument("--studies", nargs="*", help="study names (default: all)")
     parser.add_argument("--no-synthetic", action="store_true")
+    parser.add_argument("--no-studies", action="store_true")
+    parser.add_argument("--large", action="store_true", help="add the ~10⁴/10⁵-row halls")
+    parser.add_argument("--huge", action="store_true", help="also the ~10⁶-row hall")
+    parser.add_argument("--large-time-limit", type=float, default=120.0)
     args = parser.parse_args()
 
     import chama
     import pyomo.version
 
     solver = pyomo_solver_name()
-    problems = instances(args.studies, not args.no_synthetic)
+    problems = [(name, problem, args.time_limit) for name, problem in
+                instances(args.studies, not args.no_synthetic, not args.no_studies)]
+    if args.large:
+        sizes = {**LARGE, **(HUGE if args.huge else {})}
+        for name, positions in sizes.items():
+            started = time.perf_counter()
+            problem = hall(positions, size=80.0 if "80 m" in name else 40.0)
+            print(f"{name}: {problem.n_targets} rows × {problem.n_candidates}, "
+                  f"{problem.matrix.nnz} non-zeros, built in "
+                  f"{time.perf_counter() - started:.0f} s", flush=True)
+            problems.append((name, problem, args.large_time_limit))
     # Warm-up on the smallest instance: imports, Pyomo's solver plugin, HiGHS's thread pool.
     smallest = min(problems, key=lambda item: item[1].matrix.nnz)[1]
     run_camplan(smallest, args.time_limit)
+    run_camplan(smallest.replace(k=1), args.time_limit, "bip-benders")
     run_chama(smallest, solver, args.time_limit)
 
-    rows, verdicts = [], []
-    for name, problem in problems:
-        ours = run_camplan(problem, args.time_limit)
-        theirs = run_chama(problem, solver, args.time_limit)
+    rows, verdicts, benders_rows, benders_verdicts = [], [], [], []
+    for name, problem, limit in problems:
+        ours = run_camplan(problem, limit)
+        benders = run_camplan(problem, limit, "bip-benders") if problem.k == 1 else None
+        theirs = run_chama(problem, solver, limit)
+        if benders is not None:
+            benders_rows.append(benders_row(name, problem, limit, ours, benders, theirs))
+            benders_verdicts.append(benders_verdict(problem, ours, benders, theirs))
+            print(" | ".join(str(v) for v in benders_rows[-1]), flush=True)
         both_optimal = ours["status"] == "optimal" and theirs["status"] == "optimal"
         same = (ours["objective"] is not None
                 and abs(ours["objective"] - theirs["objective"]) <= 1e-6 * max(
@@ -226,7 +293,66 @@ def main() -> None:
         "instances. Where both stop at the time limit the seconds say nothing; compare the "
         "incumbents and bounds instead.",
     ])
+    if benders_rows:
+        met = [v for v in benders_verdicts if v is not None]
+        body += "\n\n" + "\n\n".join([
+            "## k = 1: bip-benders against bip and chama",
+            "`bip-benders` (branch-and-Benders-cut after Cordeau, Furini & Ljubić 2019: "
+            "SCIP master with the candidate variables and one θ per block of rows, cuts "
+            "separated combinatorially by a PySCIPOpt constraint handler) on the k = 1 "
+            "instances above, same time limit. The `hall` rows are the large instances "
+            "(rows counted after collapsing).",
+            markdown_table(["instance", "rows × candidates", "limit s",
+                            "bip: value / bound (status)", "bip s",
+                            "bip-benders: value / bound (status)", "bip-benders s",
+                            "chama: value / bound (status)", "chama s",
+                            "bip s / benders s", "chama s / benders s", "result"],
+                           benders_rows),
+            f"At ≥ 10⁵ rows, bip-benders proved the optimum at least 5× faster than both "
+            f"(or proved it where they stopped at the limit) on {sum(met)} of {len(met)} "
+            "instances. Where two sides proved an optimum it is the same one, unless the "
+            "row says otherwise.",
+        ])
+    if args.no_studies or args.no_synthetic:
+        skipped = [what for what, off in (("the bundled studies", args.no_studies),
+                                          ("the synthetic rooms", args.no_synthetic)) if off]
+        body += (f"\n\nThis run left out {' and '.join(skipped)} "
+                 "(`--no-studies` / `--no-synthetic`).")
+    body += f"\n\nMachine load (os.getloadavg, 1/5/15 min) at the end: {load()}."
     write_result("vs_chama.md", "camplan vs chama (same coverage matrices)", body, __file__)
+
+
+def load() -> str:
+    return " / ".join(f"{value:.1f}" for value in os.getloadavg())
+
+
+def benders_row(name: str, problem: Problem, limit: float, ours: dict, benders: dict,
+                theirs: dict) -> list:
+    def shown(run: dict) -> str:
+        value = "–" if run["objective"] is None else f"{run['objective']:g}"
+        bound = "–" if run["bound"] is None else f"{run['bound']:g}"
+        return f"{value} / {bound} ({run['status']})"
+
+    same = all(abs(a["objective"] - benders["objective"]) <= 1e-6 * max(1.0, a["objective"])
+               for a in (ours, theirs) if a["status"] == "optimal"
+               and benders["status"] == "optimal")
+    return [name, f"{problem.n_targets} × {problem.n_candidates}", f"{limit:g}", shown(ours),
+            f"{ours['seconds']:.2f}", shown(benders), f"{benders['seconds']:.2f}",
+            shown(theirs), f"{theirs['seconds']:.2f}",
+            f"{ours['seconds'] / benders['seconds']:.2f}",
+            f"{theirs['seconds'] / benders['seconds']:.2f}",
+            "same optimum" if same else "DIFFERENT optima"]
+
+
+def benders_verdict(problem: Problem, ours: dict, benders: dict, theirs: dict) -> bool | None:
+    """At ≥ 10⁵ rows: did bip-benders prove the optimum ≥ 5× faster than both (a side that
+    stopped at the limit counts as slower)? None below 10⁵ rows."""
+    if problem.n_targets < 90_000:
+        return None
+    if benders["status"] != "optimal":
+        return False
+    return all(other["status"] != "optimal" or other["seconds"] >= 5 * benders["seconds"]
+               for other in (ours, theirs))
 
 
 if __name__ == "__main__":
