@@ -152,6 +152,7 @@ def main() -> None:
 
     rows = []
     worst_ratio, all_optimal = 0.0, True
+    total_bip = total_highspy = 0.0
     for path in paths:
         name = path.stem
         problem = read_orlib_scp(path)
@@ -171,6 +172,8 @@ def main() -> None:
         bip_best, scipy_best = min(bip_times), min(scipy_times)
         highspy_best = min(highspy_times)
         ratio = bip_best / scipy_best
+        total_bip += bip_best
+        total_highspy += highspy_best
         worst_ratio = max(worst_ratio, ratio)
         reached = known is not None and objective is not None and round(objective) == known
         all_optimal &= reached
@@ -192,6 +195,12 @@ def main() -> None:
     verdict = (f"bip reaches the known optimum on {'every' if all_optimal else 'not every'} "
                f"instance; its time is at most {worst_ratio:.2f}× the bare scipy call "
                f"({'within' if worst_ratio <= 1.5 else 'NOT within'} the 1.5× target).")
+    total_ratio = total_bip / total_highspy
+    verdict += (f" Total over the instances: bip {total_bip:.3f} s against bare highspy "
+                f"{total_highspy:.3f} s, {total_ratio:.2f}× "
+                f"({'within' if total_ratio <= 1.0 else 'NOT within'} the 1.0× target; the "
+                "fastest of the repeats each).")
+    load = " / ".join(f"{value:.1f}" for value in os.getloadavg())
     body = "\n\n".join([
         f"Instances: every `scp*.txt` in `{shown(args.directory)}` (Beasley's OR-Library set "
         "covering), read by `camplan.io.read_orlib_scp` as weighted MIN problems (k = 1, "
@@ -217,6 +226,7 @@ def main() -> None:
         "hundredth of a second on the smallest instance and saves half a second on scp51, so "
         "bip keeps HiGHS's default. The machine was shared with other jobs, so "
         "seconds vary by ±30 % between runs.",
+        f"Machine load (os.getloadavg, 1/5/15 min) at the end of the run: {load}.",
     ])
     write_result("orlib.md", "OR-Library set covering (scp)", body, __file__)
 

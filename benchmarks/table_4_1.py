@@ -10,9 +10,14 @@ Table 4.1; plus greedy against the optimum for k = 1 (the (1 − 1/e) guarantee)
 Proving the BIP optimum takes minutes to hours here, so BIP results are cached in
 ``results/table_4_1_bip.json``, keyed by a digest of the problem (matrix, weights, groups, k,
 m): a changed environment or discretization is solved again. ``--rerun-bip`` ignores the
-cache; ``--bip-time-limit`` caps each BIP run (an unproven run reports its gap).
+cache; ``--bip-time-limit`` caps each BIP run (an unproven run reports its gap). The cache
+file is tracked by git (not ignored), so a committed cache travels with a clone; without one
+(a fresh clone before anyone committed it) the first run solves every BIP, and complex2 —
+never proven here — runs to the limit (default 7200 s), so the first run takes more than two
+hours unless ``--bip-time-limit`` is lowered. Later runs read the cache and take about a
+minute.
 
-    python benchmarks/table_4_1.py               # everything (cached BIP: ~1 minute)
+    python benchmarks/table_4_1.py               # everything (see the cache note above)
     python benchmarks/table_4_1.py --seeds 3 --no-square
 """
 
