@@ -138,14 +138,18 @@ def _handler_classes():
         def consenfolp(self, constraints, nusefulconss, solinfeasible):
             return self._separate(force=True)
 
+        def _holds(self, solution) -> bool:
+            """θ_B ≤ f_B(y) for every block (values only: no cut is built)."""
+            y, theta = self._point(solution)
+            return not np.any(theta - self.blocks.values(y) > self.tolerance)
+
         def consenfops(self, constraints, nusefulconss, solinfeasible, objinfeasible):
-            violated = self._violated(None)[0]
-            return {"result": SCIP_RESULT.SOLVELP if violated.size else SCIP_RESULT.FEASIBLE}
+            return {"result": SCIP_RESULT.FEASIBLE if self._holds(None) else SCIP_RESULT.SOLVELP}
 
         def conscheck(self, constraints, solution, checkintegrality, checklprows, printreason,
                       completely):
-            violated = self._violated(solution)[0]
-            return {"result": SCIP_RESULT.INFEASIBLE if violated.size else SCIP_RESULT.FEASIBLE}
+            feasible = self._holds(solution)
+            return {"result": SCIP_RESULT.FEASIBLE if feasible else SCIP_RESULT.INFEASIBLE}
 
         def conslock(self, constraint, locktype, nlockspos, nlocksneg):
             # θ_B ≤ f_B(y), f_B increasing in y: raising θ or lowering y can violate it.
