@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from camplan.problems.problem import Problem
-from camplan.problems.reductions import without_dominated
+from camplan.problems.reductions import follow_chains, without_dominated
 
 __all__ = ["MAX_PAIRWISE", "MAX_ROW_PAIRWISE", "PresolveReport", "column_dominators",
            "dominated_rows", "presolve"]
@@ -107,12 +107,7 @@ def column_dominators(problem: Problem) -> np.ndarray:
     i, d = i[order], d[order]
     first = np.r_[True, i[1:] != i[:-1]] if i.size else np.zeros(0, bool)
     result[i[first]] = d[first]
-    for candidate in np.flatnonzero(result >= 0):
-        survivor = result[candidate]
-        while result[survivor] >= 0:
-            survivor = result[survivor]
-        result[candidate] = survivor
-    return result
+    return follow_chains(result)
 
 
 def dominated_rows(problem: Problem) -> np.ndarray:

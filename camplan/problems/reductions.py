@@ -31,6 +31,7 @@ __all__ = [
     "REDUCIBLE_FEATURES",
     "dominated_candidates",
     "dominators",
+    "follow_chains",
     "lift",
     "without_dominated",
 ]
@@ -102,13 +103,18 @@ def dominators(problem: Problem) -> np.ndarray:
             i, d = members[a], members[b]
             if result[i] == -1 and not forced_in[i] and group_sets[d] <= group_sets[i]:
                 result[i] = d
-    # Follow chains to a surviving dominator (domination is transitive).
-    for i in np.flatnonzero(result >= 0):
-        d = result[i]
-        while result[d] >= 0:
-            d = result[d]
-        result[i] = d
-    return result
+    return follow_chains(result)
+
+
+def follow_chains(dominator: np.ndarray) -> np.ndarray:
+    """Replace every dominator by the end of its chain, a surviving candidate (domination is
+    transitive); codes < 0 stay. In place; returns the array."""
+    for i in np.flatnonzero(dominator >= 0):
+        d = dominator[i]
+        while dominator[d] >= 0:
+            d = dominator[d]
+        dominator[i] = d
+    return dominator
 
 
 def dominated_candidates(problem: Problem) -> np.ndarray:
