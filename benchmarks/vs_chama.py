@@ -333,15 +333,22 @@ def benders_row(name: str, problem: Problem, limit: float, ours: dict, benders: 
         bound = "–" if run["bound"] is None else f"{run['bound']:g}"
         return f"{value} / {bound} ({run['status']})"
 
-    same = all(abs(a["objective"] - benders["objective"]) <= 1e-6 * max(1.0, a["objective"])
-               for a in (ours, theirs) if a["status"] == "optimal"
-               and benders["status"] == "optimal")
+    proved = [run for run in (ours, theirs) if run["status"] == "optimal"]
+    if benders["status"] == "optimal" and proved:
+        same = all(abs(run["objective"] - benders["objective"])
+                   <= 1e-6 * max(1.0, run["objective"]) for run in proved)
+        result = "same optimum" if same else "DIFFERENT optima"
+    elif benders["status"] == "optimal":
+        result = "only bip-benders proved it"
+    elif proved:
+        result = "bip-benders stopped at the limit, another side proved it"
+    else:
+        result = "nobody proved it"
     return [name, f"{problem.n_targets} × {problem.n_candidates}", f"{limit:g}", shown(ours),
             f"{ours['seconds']:.2f}", shown(benders), f"{benders['seconds']:.2f}",
             shown(theirs), f"{theirs['seconds']:.2f}",
             f"{ours['seconds'] / benders['seconds']:.2f}",
-            f"{theirs['seconds'] / benders['seconds']:.2f}",
-            "same optimum" if same else "DIFFERENT optima"]
+            f"{theirs['seconds'] / benders['seconds']:.2f}", result]
 
 
 def benders_verdict(problem: Problem, ours: dict, benders: dict, theirs: dict) -> bool | None:
