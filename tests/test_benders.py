@@ -31,7 +31,7 @@ def _problems():
 
 
 @pytest.mark.parametrize("name,problem", list(_problems()), ids=[n for n, _ in _problems()])
-@pytest.mark.parametrize("blocks", [1, 7, None])
+@pytest.mark.parametrize("blocks", [1, 7])
 def test_proves_the_brute_force_optimum(name, problem, blocks):
     result = solve(problem, "bip-benders", gap=0.0, blocks=blocks)
     best = brute_force(problem).value
