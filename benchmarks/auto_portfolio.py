@@ -69,7 +69,7 @@ def main() -> None:
         f"Each contestant: `camplan.solve(problem, solver, time_limit={args.time_limit:g}, "
         "seed=0)` with default options. `auto` runs greedy, annealing for 20 % of the "
         "budget, then bip (or bip-benders when the collapsed rows outnumber the candidates "
-        "20×) warm-started from the best placement so far, and returns the best placement "
+        "8×) warm-started from the best placement so far, and returns the best placement "
         "with the tightest proven bound.",
         markdown_table(header, rows),
         f"Both checks hold on {met} of {len(rows)} instances.",

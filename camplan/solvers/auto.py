@@ -6,7 +6,9 @@ The members run one after another, each handing its best placement on:
 2. a heuristic (``annealing`` by default) for ``heuristic_share`` of the budget (default
    0.2), started from nothing (its own random / greedy start, so it explores on its own);
 3. an exact member for everything left — ``bip-benders`` when it handles the problem and the
-   collapsed target rows outnumber the candidates ``benders_ratio`` times (default 20),
+   collapsed target rows outnumber the candidates ``benders_ratio`` times (default 8: in
+   `benchmarks/vs_chama.py` at 30 s, bip's bound was the tighter one at 4.5 rows per
+   candidate and bip-benders' by far at 9.4 and beyond),
    else ``bip`` — warm-started from the best placement so far, which is its first incumbent
    and so a cutoff for every node whose bound cannot beat it;
 4. the bound: the exact member's proven bound, or the LP relaxation's when it has none.
@@ -65,7 +67,7 @@ class Auto(Solver):
                                 exact=True, has_bound=True, deterministic=True)
 
     def __init__(self, heuristic: str | None = "annealing", heuristic_share: float = 0.2,
-                 exact: str | None = None, benders_ratio: float = 20.0,
+                 exact: str | None = None, benders_ratio: float = 8.0,
                  heuristic_options: dict[str, Any] | None = None,
                  exact_options: dict[str, Any] | None = None) -> None:
         if not 0 <= heuristic_share < 1:
