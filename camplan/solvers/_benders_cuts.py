@@ -78,8 +78,3 @@ class CoverageBlocks:
         coefficients = (open_weights @ self.matrix).tocsr()
         coefficients.eliminate_zeros()
         return constants, coefficients
-
-    def initial_cuts(self) -> sp.csr_matrix:
-        """(n_blocks, N) coefficients of the cut at y = 0 (no row covered): θ_B ≤ Σ_i y_i ·
-        Σ_{j∈B} w_j a_ji, the aggregated linking constraints."""
-        return (self.weighted_membership @ self.matrix).tocsr()

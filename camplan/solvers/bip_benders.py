@@ -193,8 +193,9 @@ class BipBenders(Solver):
     gap:
         Relative gap at which SCIP stops and reports optimal (default 1e-4, as ``bip``).
     warm_start:
-        A placement (indices or a mask) handed to SCIP as its first incumbent, or "greedy"
-        for the greedy placement of `camplan.solvers._repair`.
+        A placement (indices or a mask) handed to SCIP as its first incumbent, "greedy"
+        (default) for the greedy placement of `camplan.solvers._repair` (cheap, and at a
+        time limit on a large instance the root alone may use it all), or None.
     presolve:
         Apply `camplan.problems.presolve` (collapsing, dominance, two-row inequalities) first.
     symmetry:
@@ -215,7 +216,7 @@ class BipBenders(Solver):
     status_map = STATUS_MAP
     requires = (("pyscipopt", "pyscipopt"),)
 
-    def __init__(self, blocks: int | None = None, gap: float = 1e-4, warm_start: Any = None,
+    def __init__(self, blocks: int | None = None, gap: float = 1e-4, warm_start: Any = "greedy",
                  presolve: bool = True, symmetry: bool = False, verbose: bool = False,
                  scip_params: dict[str, Any] | None = None) -> None:
         if isinstance(warm_start, str) and warm_start != "greedy":
@@ -283,13 +284,27 @@ class BipBenders(Solver):
             total = float(problem.weights.sum())
             model.addCons(pyscipopt.quicksum(theta) >= reduced.coverage * total - 1e-9 * total,
                           name="fraction")
-        initial = blocks.initial_cuts()
-        for b in range(blocks.n_blocks):
-            start, end = initial.indptr[b], initial.indptr[b + 1]
-            model.addCons(theta[b] <= pyscipopt.quicksum(
-                float(c) * y[i] for i, c in zip(initial.indices[start:end],
-                                                initial.data[start:end], strict=True)),
-                name=f"link{b}")
+        start_placement = None
+        if self.warm_start is not None:
+            given = (round_and_repair(problem) if isinstance(self.warm_start, str)
+                     and self.warm_start == "greedy" else self.warm_start)
+            start_placement = lift(np.flatnonzero(problem.mask(given)), dominator)
+            if not reduced.is_feasible(start_placement):
+                start_placement = None
+        # The first master LP holds the cuts at y = 0 (the aggregated linking rows), at the
+        # in-out core point and at the warm start, so that the root does not begin from a
+        # bound of Σ W_B.
+        points = [np.zeros(n), _core_point(reduced)]
+        if start_placement is not None:
+            points.append(reduced.mask(start_placement).astype(np.float64))
+        for index, point in enumerate(points):
+            constants, cuts = blocks.cuts(point)
+            for b in range(blocks.n_blocks):
+                start, end = cuts.indptr[b], cuts.indptr[b + 1]
+                model.addCons(theta[b] <= float(constants[b]) + pyscipopt.quicksum(
+                    float(c) * y[i] for i, c in zip(cuts.indices[start:end],
+                                                    cuts.data[start:end], strict=True)),
+                    name=f"initial{index}_{b}")
         if self.symmetry:
             from camplan.problems.symmetry import ordering_pairs
 
@@ -317,21 +332,14 @@ class BipBenders(Solver):
         model.setParam("separating/aggregation/freq", -1)
         for key, value in self.scip_params.items():
             model.setParam(key, value)
-        start_placement = None
-        if self.warm_start is not None:
-            given = (round_and_repair(problem) if isinstance(self.warm_start, str)
-                     and self.warm_start == "greedy" else self.warm_start)
-            start_placement = lift(np.flatnonzero(problem.mask(given)), dominator)
-            if reduced.is_feasible(start_placement):
-                solution = model.createSol()
-                mask = reduced.mask(start_placement).astype(np.float64)
-                for i in range(n):
-                    model.setSolVal(solution, y[i], mask[i])
-                for b, value in enumerate(blocks.values(mask)):
-                    model.setSolVal(solution, theta[b], float(value))
-                model.addSol(solution, free=True)
-            else:
-                start_placement = None
+        if start_placement is not None:
+            solution = model.createSol()
+            mask = reduced.mask(start_placement).astype(np.float64)
+            for i in range(n):
+                model.setSolVal(solution, y[i], mask[i])
+            for b, value in enumerate(blocks.values(mask)):
+                model.setSolVal(solution, theta[b], float(value))
+            model.addSol(solution, free=True)
         remaining = clock.remaining()
         if remaining is not None:
             model.setParam("limits/time", remaining)
