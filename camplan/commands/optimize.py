@@ -45,7 +45,7 @@ def _result_table(summary: dict) -> Table:
 
 def optimize(
     study_path: StudyArgument,
-    solver: Annotated[str, typer.Option(help="solver name (see `camplan solvers`)")] = "bip",
+    solver: Annotated[str, typer.Option(help="solver name (see `camplan solvers`)")] = "auto",
     cameras: Annotated[int | None, typer.Option(help="FIX_CAM: at most m cameras")] = None,
     coverage: Annotated[float | None, typer.Option(help="MIN_CAM: cover a fraction p")] = None,
     k: Annotated[int | None, typer.Option(help="coverage multiplicity")] = None,

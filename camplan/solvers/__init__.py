@@ -86,7 +86,7 @@ def get_solver(name: str) -> type[Solver]:
     return _get_solver(name)
 
 
-def solve(problem: Problem, solver: str = "bip", time_limit: float | None = None, seed: int = 0,
+def solve(problem: Problem, solver: str = "auto", time_limit: float | None = None, seed: int = 0,
           bound: str | None = None, **options: Any) -> SolveResult:
     """Solve ``problem`` with the solver registered as ``solver``.
 
