@@ -127,17 +127,19 @@ def test_warm_start_is_used(solver):
 def test_bip_options():
     problem = instance("fix-k2-groups")
     best = brute_force(problem).value
-    assert solvers.solve(problem, threads=1).objective == pytest.approx(best)
-    assert solvers.solve(problem, threads=2, presolve=False).objective == pytest.approx(best)
-    loose = solvers.solve(problem, gap=0.5)
+    assert solvers.solve(problem, solver="bip", threads=1).objective == pytest.approx(best)
+    assert solvers.solve(problem, solver="bip", threads=2,
+                         presolve=False).objective == pytest.approx(best)
+    loose = solvers.solve(problem, solver="bip", gap=0.5)
     assert loose.status == "optimal" and loose.gap <= 0.5 + 1e-9
-    assert solvers.solve(problem, highs_options={"mip_heuristic_effort": 0.5}).status == "optimal"
+    assert solvers.solve(problem, solver="bip",
+                         highs_options={"mip_heuristic_effort": 0.5}).status == "optimal"
     with pytest.raises(ValueError, match="gap"):
-        solvers.solve(problem, gap=-1)
+        solvers.solve(problem, solver="bip", gap=-1)
     with pytest.raises(ValueError, match="threads"):
-        solvers.solve(problem, threads=0)
+        solvers.solve(problem, solver="bip", threads=0)
     with pytest.raises(ValueError, match="HiGHS rejected"):
-        solvers.solve(problem, highs_options={"no_such_option": 1})
+        solvers.solve(problem, solver="bip", highs_options={"no_such_option": 1})
     with pytest.raises(TypeError, match="unexpected keyword argument 'gap'"):
         solvers.solve(problem, solver="lp", gap=0.1)
 
