@@ -100,7 +100,7 @@ def test_a_stop_request_interrupts_scip():
     finally:
         interrupt.clear()
     assert result.info["native_status"] == "userinterrupt"
-    assert result.status == "time_limit" and result.message == "stopped on request (Ctrl-C)"
+    assert result.status == "interrupted" and result.message == "stopped on request (Ctrl-C)"
     assert result.has_placement
 
 

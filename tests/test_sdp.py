@@ -10,20 +10,26 @@ from __future__ import annotations
 
 import functools
 import math
-import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from solver_instances import INSTANCES, brute_force, hard_instance, instance, random_coverage
+from solver_instances import INSTANCES, brute_force, instance, random_coverage
 
 import camplan
 from camplan.problems import Problem
 from camplan.solvers import UnsupportedProblemError, solve
 from camplan.solvers import sdp as sdp_module
 from camplan.solvers.bounds import attach_bound, bound
-from camplan.solvers.sdp import SdpTooLargeError, lift, lifted_size, safe_bound, solve_lifted
+from camplan.solvers.sdp import (
+    SdpTooLargeError,
+    lifted_model,
+    lifted_size,
+    safe_bound,
+    solve_lifted,
+)
 
 pytest.importorskip("cvxpy")
 pytest.importorskip("scs")
@@ -111,6 +117,10 @@ def test_sdp_is_strictly_tighter_than_lp_where_the_lp_is_weak(name):
 
 
 def test_table_4_2_style_instance_sdp_closes_the_lp_gap():
+    """On a trimmed instance of the size of one row of Table 4.2 (56 variables, the trim of
+    benchmarks/table_4_2.py), the SDP bound is far tighter than the LP's and its rounding
+    finds the optimum. The LP value 11.5 is this trim's, pinned as a regression value; the
+    trim is camplan's choice, not the dissertation's instance."""
     problem = table_4_2_small()
     assert problem.n_candidates + problem.n_targets == 56
     lp_value = bound(problem, "lp", tighten=False)
@@ -118,7 +128,7 @@ def test_table_4_2_style_instance_sdp_closes_the_lp_gap():
     optimal = solve(problem, "bip", gap=0)
     assert optimal.status == "optimal"
     sdp_value = result.info["safe_bound"]
-    assert lp_value == pytest.approx(11.5, abs=1e-6)  # as in the dissertation's Table 4.2
+    assert lp_value == pytest.approx(11.5, abs=1e-6)  # this trim's LP value (regression)
     assert optimal.objective <= sdp_value + 1e-7 < lp_value - 1
     assert result.bound == math.floor(sdp_value + 1e-6)  # integer objective: lattice bound
     assert problem.is_feasible(result.chosen)
@@ -222,7 +232,7 @@ def test_connectivity_is_declared_unsupported():
 def test_safe_bound_is_valid_for_inaccurate_and_arbitrary_multipliers():
     problem = instance("fix-penalty-k2-forced")
     best = optimum("fix-penalty-k2-forced")
-    model = lift(problem)
+    model = lifted_model(problem)
     rough = solve_lifted(model, "scs", max_iters=30)  # far from converged
     assert rough.bound >= best - 1e-7
     assert rough.psd_correction < 0
@@ -235,7 +245,7 @@ def test_safe_bound_is_valid_for_inaccurate_and_arbitrary_multipliers():
 
 def test_safe_bound_holds_for_min_with_poor_multipliers():
     problem = instance("min-coverage-weights")
-    rough = solve_lifted(lift(problem), "scs", max_iters=40)
+    rough = solve_lifted(lifted_model(problem), "scs", max_iters=40)
     assert rough.bound <= optimum("min-coverage-weights") + 1e-7
 
 
@@ -255,7 +265,7 @@ def test_size_options_order_the_bounds():
     sizes, values = {}, {}
     for lift_mode in ("all", "cameras"):
         for products in ("own", "related", "all"):
-            model = lift(problem, lift=lift_mode, products=products)
+            model = lifted_model(problem, lift=lift_mode, products=products)
             sizes[lift_mode, products] = model.size
             values[lift_mode, products] = solve_lifted(model, "clarabel").bound
     lp_value = bound(problem, "lp", tighten=False)
@@ -289,7 +299,7 @@ def test_auto_lift_uses_the_full_lift_for_small_models_and_cameras_beyond():
 def test_lifted_size_is_reported_before_solving_and_estimates_the_model():
     problem = instance("fix-k2-groups")
     estimate = lifted_size(problem)
-    model = lift(problem)
+    model = lifted_model(problem)
     assert estimate.order == model.size.order == model.order
     assert model.size.rows <= estimate.rows
     assert model.size.nonzeros <= estimate.nonzeros
@@ -317,16 +327,22 @@ def test_a_model_that_would_exhaust_memory_is_refused_quickly_by_default():
     rng = np.random.default_rng(0)
     problem = Problem.from_coverage(random_coverage(rng, 6000, 2000, 0.01), "fix", k=2,
                                     cameras=20)
-    started = time.perf_counter()
-    with pytest.raises(SdpTooLargeError, match="refusing to build it") as caught:
-        solve(problem, "sdp", products="all")
-    assert time.perf_counter() - started < 10
+    # Refused before anything proportional to the model is allocated: count memory, not
+    # seconds (a loaded machine can make any step slow).
+    tracemalloc.start()
+    try:
+        with pytest.raises(SdpTooLargeError, match="refusing to build it") as caught:
+            solve(problem, "sdp", products="all")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 2 * 10**9
     assert caught.value.size.estimated_bytes > 100 * sdp_module.DEFAULT_MEMORY_LIMIT
     assert "lift='cameras'" in str(caught.value)
 
 
-def test_a_time_limit_too_short_for_the_model_returns_the_greedy_placement():
-    problem = hard_instance()
+def test_a_time_limit_too_short_for_the_model_returns_the_greedy_placement(hard_problem):
+    problem = hard_problem
     result = solve(problem, "sdp", time_limit=0.05)
     assert result.status == "time_limit" and result.bound is None
     assert "time limit" in result.message

@@ -33,15 +33,18 @@ from camplan import interrupt
 from camplan.problems import Problem
 from camplan.solvers.base import (
     Capabilities,
-    Clock,
     Solver,
     SolveResult,
     SolverUnavailableError,
     UnsupportedProblemError,
-    register,
 )
+from camplan.solvers.registry import register
+from camplan.solvers.termination import Clock
 
 __all__ = ["Auto"]
+
+#: The heuristic member draws random moves from the seed.
+RANDOMIZED = True
 
 
 @register
@@ -64,7 +67,7 @@ class Auto(Solver):
 
     name = "auto"
     capabilities = Capabilities(senses=frozenset({"min", "fix"}), features=Problem.FEATURES,
-                                exact=True, has_bound=True, deterministic=True)
+                                exact=True, has_bound=True, randomized=RANDOMIZED)
 
     def __init__(self, heuristic: str | None = "annealing", heuristic_share: float = 0.2,
                  exact: str | None = None, benders_ratio: float = 8.0,
@@ -83,14 +86,14 @@ class Auto(Solver):
         self.heuristic_options = dict(heuristic_options or {})
         self.exact_options = dict(exact_options or {})
 
-    def solve(self, problem: Problem, time_limit: float | None = None,
-              seed: int = 0) -> SolveResult:
-        """`Solver.solve`, after compiling the heuristics' numba kernels (kept out of the
-        measured time, as `annealing` does)."""
-        from camplan.solvers import _coverage
+    def prepare(self) -> None:
+        """The members' own preparation (compiling the heuristics' numba kernels), before
+        the clock starts."""
+        from camplan.solvers import get_solver
 
-        _coverage.warm_up()
-        return super().solve(problem, time_limit=time_limit, seed=seed)
+        for name in ("greedy", self.heuristic):
+            if name is not None:
+                get_solver(name)().prepare()
 
     def exact_member(self, problem: Problem) -> str:
         """The exact member this problem gets (see the module docstring)."""
@@ -139,7 +142,7 @@ class Auto(Solver):
         elif portfolio.closed() or (exact is not None and exact.status == "optimal"):
             status = "optimal"
         elif clock.expired() or interrupt.requested() or (
-                exact is not None and exact.status == "time_limit"):
+                exact is not None and exact.status in ("time_limit", "interrupted")):
             status = "time_limit"
         else:
             status = "feasible"

@@ -37,16 +37,14 @@ from camplan.problems.presolve import presolve
 from camplan.problems.reductions import lift, without_dominated
 from camplan.solvers._benders_cuts import CoverageBlocks
 from camplan.solvers._repair import round_and_repair
-from camplan.solvers.base import (
-    Capabilities,
-    Clock,
-    Solver,
-    SolveResult,
-    UnsupportedProblemError,
-    register,
-)
+from camplan.solvers.base import Capabilities, Solver, SolveResult, UnsupportedProblemError
+from camplan.solvers.registry import register
+from camplan.solvers.termination import Clock
 
 __all__ = ["BipBenders"]
+
+#: SCIP's answer does not depend on the seed beyond ties between equal optima.
+RANDOMIZED = False
 
 #: Features the master problem models; everything else is refused up front.
 FEATURES = frozenset({"costs", "cameras", "budget", "coverage", "penalty", "weights", "groups",
@@ -54,7 +52,7 @@ FEATURES = frozenset({"costs", "cameras", "budget", "coverage", "penalty", "weig
 
 STATUS_MAP = {
     "optimal": "optimal", "gaplimit": "optimal", "timelimit": "time_limit",
-    "userinterrupt": "time_limit", "nodelimit": "time_limit", "memlimit": "time_limit",
+    "userinterrupt": "interrupted", "nodelimit": "time_limit", "memlimit": "time_limit",
     "sollimit": "time_limit", "stallnodelimit": "time_limit", "totalnodelimit": "time_limit",
     "bestsollimit": "time_limit", "restartlimit": "time_limit", "infeasible": "infeasible",
 }
@@ -212,7 +210,7 @@ class BipBenders(Solver):
 
     name = "bip-benders"
     capabilities = Capabilities(senses=frozenset({"min", "fix"}), features=FEATURES,
-                                exact=True, has_bound=True, deterministic=True)
+                                exact=True, has_bound=True, randomized=RANDOMIZED)
     status_map = STATUS_MAP
     requires = (("pyscipopt", "pyscipopt"),)
 
@@ -353,11 +351,12 @@ class BipBenders(Solver):
         if model.getNSols():
             best = model.getBestSol()
             chosen = np.flatnonzero([model.getSolVal(best, v) > 0.5 for v in y])
-        bound = float(model.getDualbound()) if status in ("optimal", "time_limit") else None
+        bound = (float(model.getDualbound()) if status in ("optimal", "time_limit", "interrupted")
+                 else None)
         if bound is not None and not np.isfinite(bound):
             bound = None
         message = ""
-        if chosen is None and status == "time_limit":
+        if chosen is None and status in ("time_limit", "interrupted"):
             fallback = round_and_repair(problem)
             if problem.is_feasible(fallback):
                 chosen = fallback
