@@ -187,6 +187,9 @@ def test_seeds_fix_the_answer(solver, name):
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_time_limit_returns_the_incumbent_with_status_bound_and_gap(solver, hard_problem):
     problem = hard_problem
+    supported, reason = solvers.get_solver(solver).supports(problem)
+    if not supported:
+        pytest.skip(reason)
     result = solvers.solve(problem, solver=solver, time_limit=TIME_LIMIT, seed=0)
     assert result.seconds <= TIME_LIMIT + TIME_SLACK
     allowed = ("time_limit", "optimal") if capabilities(solver).exact else \
@@ -213,6 +216,9 @@ def stop_flag():
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_a_stop_requested_before_the_solve_returns_interrupted(solver, stop_flag):
     problem = instance("fix-k2-groups")
+    supported, reason = solvers.get_solver(solver).supports(problem)
+    if not supported:
+        pytest.skip(reason)
     interrupt.request()
     result = solvers.solve(problem, solver=solver, seed=0)
     if result.status == "optimal":
@@ -229,6 +235,9 @@ def test_ctrl_c_during_a_long_solve_stops_it_with_the_incumbent(solver, stop_fla
     if solver not in LONG_RUN and not capabilities(solver).exact and solver != "sdp":
         pytest.skip(f"{solver} finishes hard_instance faster than the timer")
     problem = hard_problem
+    supported, reason = solvers.get_solver(solver).supports(problem)
+    if not supported:
+        pytest.skip(reason)
     seen = []
     timer = threading.Timer(0.5, interrupt.request)
     timer.start()

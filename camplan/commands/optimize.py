@@ -94,7 +94,7 @@ def _progress_printer(as_json: bool):
 def optimize(
     study_path: StudyArgument,
     solver: Annotated[str, typer.Option(metavar="NAME",
-                                        help="solver name (see `camplan solvers`)")] = "bip",
+                                        help="solver name (see `camplan solvers`)")] = "auto",
     cameras: CamerasOption = None,
     coverage: Annotated[float | None, typer.Option(
         metavar="P", callback=finite_option(0, 1, low_open=True),

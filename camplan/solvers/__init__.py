@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 
-def solve(problem: Problem, solver: str = "bip", time_limit: float | None = None, seed: int = 0,
+def solve(problem: Problem, solver: str = "auto", time_limit: float | None = None, seed: int = 0,
           bound: str | None = None, progress: Progress | None = None,
           **options: Any) -> SolveResult:
     """Solve ``problem`` with the solver registered as ``solver``.
