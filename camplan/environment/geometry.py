@@ -206,10 +206,18 @@ def load_mesh(spec: MeshSpec, base_dir: Path, field_name: str) -> trimesh.Trimes
     if not path.is_file():
         raise StudyError(f"mesh file not found: {path}", field=f"{field_name}.file")
     try:
-        mesh = trimesh.load(path, force="mesh")
+        # unprocessed first: processing silently drops faces with NaN corners
+        mesh = trimesh.load(path, force="mesh", process=False)
     except Exception as error:  # trimesh raises many types for unreadable files
         message = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise StudyError(f"mesh failed to load ({message})", field=f"{field_name}.file") from None
+    if isinstance(mesh, trimesh.Trimesh) and not np.isfinite(mesh.vertices).all():
+        bad = int(np.count_nonzero(~np.isfinite(mesh.vertices).all(axis=1)))
+        raise StudyError(f"{bad} {'vertex' if bad == 1 else 'vertices'} with NaN or "
+                         f"infinite coordinates: {path}",
+                         field=f"{field_name}.file")
+    if isinstance(mesh, trimesh.Trimesh):
+        mesh.process()
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise StudyError(f"mesh has no triangles: {path}", field=f"{field_name}.file")
     mesh = mesh.copy()

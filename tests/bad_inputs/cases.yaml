@@ -921,6 +921,13 @@
   exit: 0
   field: environment.meshes[0]
   warn: true
+- id: mesh_nan_vertex
+  kind: study
+  args:
+  - validate
+  - '{here}/files/mesh_nan_vertex.yaml'
+  exit: 2
+  field: environment.meshes[0].file
 - id: on_key_is_a_string
   kind: study
   args:

@@ -218,6 +218,10 @@ bad_study("warn_mesh_outside", {"environment.meshes": [{"file": "cube.obj",
 bad_study("warn_mesh_above", {"environment.meshes": [{"file": "cube.obj",
                                                       "translate": [1, 1, 10]}]},
           "environment.meshes[0]", warn=True)
+write("nan_vertex.obj",
+      "v 0 0 0\nv nan 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n")
+bad_study("mesh_nan_vertex", {"environment.meshes": [{"file": "nan_vertex.obj"}]},
+          "environment.meshes[0].file")
 # the README's key `on:` is read as the string "on"
 bad_study("on_key_is_a_string", {"mounts.0.on": "everywhere"}, "mounts[0].on")
 
