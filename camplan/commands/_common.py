@@ -279,7 +279,8 @@ def placement_map(study, cameras, estimate, path: Path, title: str) -> None:
     from camplan.report import plot_placement
 
     figure, ax = new_figure(study.environment)
-    plot_placement(study.environment, cameras, study.targets, estimate.map, ax=ax, title=title)
+    plot_placement(study.environment, cameras, study.targets, estimate.map, ax=ax, title=title,
+                   legend=True)
     save_figure(figure, path)
 
 
