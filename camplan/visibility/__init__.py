@@ -7,8 +7,9 @@ from camplan.visibility.backends import (
     available_backends,
     make_backend,
 )
+from camplan.visibility.build import visibility_matrix
 from camplan.visibility.conditions import PairReport, explain_pairs
-from camplan.visibility.matrix import BuildStats, VisibilityMatrix, visibility_matrix
+from camplan.visibility.matrix import BuildStats, VisibilityMatrix
 
 __all__ = [
     "DEFAULT_TOLERANCE", "BuildStats", "EmbreeBackend", "FclBackend", "PairReport",

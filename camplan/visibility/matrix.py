@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -11,21 +10,16 @@ import scipy.sparse as sp
 
 from camplan.atomic import atomic_path
 from camplan.cameras import CameraType, CandidateTable
-from camplan.cameras.model import pixel_density
-from camplan.environment import Environment
-from camplan.progress import progress_bar
 from camplan.targets import TargetSamples
-from camplan.visibility.backends import DEFAULT_TOLERANCE, make_backend
-from camplan.visibility.conditions import CameraArrays, orientation_stage, position_stage_block
-
-#: Target-level pairs evaluated at once; bounds the builder's memory (about 0.5 kB a pair).
-DEFAULT_PAIRS_PER_CHUNK = 1 << 20
 
 
 @dataclass
 class BuildStats:
     """What building one matrix took. Pairs count candidate × target-sample combinations;
-    ``occlusion_seconds`` is the part of ``seconds`` spent in the segment queries."""
+    ``chunks`` is the number of tiles, ``workers`` the threads or Dask workers that ran them,
+    ``bytes_returned`` the bytes of sparse blocks the tiles handed back. ``occlusion_seconds``
+    sums the segment queries' time over all workers (so with several workers it can exceed
+    the wall-clock ``seconds``)."""
 
     backend: str
     pairs: int = 0
@@ -36,6 +30,8 @@ class BuildStats:
     chunks: int = 0
     seconds: float = 0.0
     occlusion_seconds: float = 0.0
+    workers: int = 1
+    bytes_returned: int = 0
 
     @property
     def pruned_before_casting(self) -> int:
@@ -144,83 +140,3 @@ class VisibilityMatrix:
                                     float(angle_of_view), float(min_pixels), float(occluder),
                                     float(guaranteed), f["target_region"])
         return cls(matrix, candidates, targets)
-
-
-def _expand_to_samples(pair_position: np.ndarray, offsets: np.ndarray):
-    """For (candidate, position) pairs, every target sample at that position.
-
-    Returns ``(pair, sample)``: for each expanded row, the index of its position pair and the
-    target-sample row."""
-    counts = offsets[pair_position + 1] - offsets[pair_position]
-    pair = np.repeat(np.arange(len(pair_position)), counts)
-    first = np.repeat(offsets[pair_position] - (np.cumsum(counts) - counts), counts)
-    return pair, first + np.arange(counts.sum())
-
-
-def visibility_matrix(
-    environment: Environment,
-    candidates: CandidateTable,
-    targets: TargetSamples,
-    backend: str = "auto",
-    chunk_size: int | None = None,
-    values: str = "binary",
-    tolerance: float = DEFAULT_TOLERANCE,
-    progress: bool | None = None,
-) -> VisibilityMatrix:
-    """Build the visibility matrix of ``targets`` (rows) from ``candidates`` (columns).
-
-    Work is chunked over candidates (``chunk_size`` candidates at a time; by default as many
-    as keep about a million target-level pairs in flight), so memory stays bounded. Per chunk:
-    depth of field and field of view per (candidate, target position); then, for survivors,
-    angle of view, mutual occlusion and the pixel threshold per target sample; then one
-    environment-occlusion segment per surviving (candidate, position) — orientations and
-    occluder starts at a position share the line of sight, so it is cast once.
-
-    Args:
-        backend: ``"embree"``, ``"fcl"`` or ``"auto"`` (embree when importable).
-        values: ``"binary"`` (1 where visible) or ``"density"`` (pixel density, px/m).
-        tolerance: metres cut from both ends of each segment (see :mod:`.backends`).
-        progress: show a progress bar (None: only in a terminal or notebook).
-    """
-    if values not in ("binary", "density"):
-        raise ValueError(f"values must be 'binary' or 'density', not {values!r}")
-    started = time.perf_counter()
-    occlusion = make_backend(backend, environment.mesh, tolerance)
-    n, m = len(candidates), len(targets)
-    centres = targets.positions
-    offsets = targets.position_offsets
-    n_positions = len(centres)
-    if chunk_size is None:
-        chunk_size = max(1, DEFAULT_PAIRS_PER_CHUNK // max(m, 1))
-    cameras = CameraArrays.of(candidates)
-    stats = BuildStats(backend=occlusion.name, pairs=n * m, position_pairs=n * n_positions)
-    rows, cols, data = [], [], []
-    with progress_bar(n, "visibility", progress) as advance:
-        for first in range(0, n, chunk_size):
-            chunk = np.arange(first, min(first + chunk_size, n))
-            in_view = position_stage_block(cameras, chunk, centres)
-            cam, pos = np.nonzero(in_view)
-            cam = chunk[cam]
-            pair, tgt = _expand_to_samples(pos, offsets)
-            ok, length = orientation_stage(cameras, targets, cam[pair], tgt)
-            pair, tgt, length = pair[ok], tgt[ok], length[ok]
-            stats.survived_cheap_tests += int(pair.size)
-            cast, back = np.unique(pair, return_inverse=True)
-            stats.segments_cast += int(cast.size)
-            cast_started = time.perf_counter()
-            blocked = occlusion.blocked(cameras.position[cam[cast]], centres[pos[cast]])
-            stats.occlusion_seconds += time.perf_counter() - cast_started
-            seen = ~blocked[back.ravel()]
-            rows.append(tgt[seen].astype(np.int32))  # int32 halves what the chunks keep
-            cols.append(cam[pair[seen]].astype(np.int32))
-            data.append(pixel_density(length[seen], targets.half_width) if values == "density"
-                        else np.ones(int(seen.sum())))
-            stats.chunks += 1
-            advance(len(chunk))
-    row, col = np.concatenate(rows), np.concatenate(cols)
-    value = np.concatenate(data).astype(np.float32)
-    matrix = sp.csr_matrix((value, (row, col)), shape=(m, n))
-    matrix.sort_indices()
-    stats.visible = int(matrix.nnz)
-    stats.seconds = time.perf_counter() - started
-    return VisibilityMatrix(matrix, candidates, targets, stats)

@@ -1,0 +1,165 @@
+"""Build the visibility matrix tile by tile: in this thread, on a thread pool, or on Dask.
+
+The tiles of :mod:`.tiles` are independent, so the same blocks come back whichever way they
+run and assemble into the same CSR (bit for bit) as a serial build. Between tiles the builder
+consults :mod:`camplan.interrupt`, so Ctrl-C stops it within about one tile's time.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from camplan import interrupt
+from camplan.cameras import CandidateTable
+from camplan.environment import Environment
+from camplan.progress import progress_bar
+from camplan.targets import TargetSamples
+from camplan.visibility.backends import DEFAULT_TOLERANCE, available_backends
+from camplan.visibility.matrix import BuildStats, VisibilityMatrix
+from camplan.visibility.tiles import (
+    DEFAULT_TILE_PAIRS,
+    MAX_TILES,
+    BuildContext,
+    Tile,
+    TileResult,
+    assemble,
+    plan_tiles,
+    run_tile,
+)
+
+#: Pairs per tile on a Dask cluster: ≥ 100 ms of work per task at ~5e7 pairs/s.
+DASK_TILE_PAIRS = 1 << 23
+
+
+def default_workers() -> int:
+    """Threads used when ``workers`` is not given: every core this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
+        os.cpu_count() or 1)
+
+
+def _serial(run: Callable[[Tile], TileResult], tiles: list[Tile]) -> Iterator[TileResult]:
+    for tile in tiles:
+        interrupt.check()
+        yield run(tile)
+
+
+def _threaded(run: Callable[[Tile], TileResult], tiles: list[Tile],
+              workers: int) -> Iterator[TileResult]:
+    """Tiles on ``workers`` threads, at most 2 × workers in flight, results in tile order."""
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="camplan-tile") as pool:
+        pending = []
+        queue = iter(tiles)
+        try:
+            for tile in queue:
+                pending.append(pool.submit(run, tile))
+                if len(pending) >= 2 * workers:
+                    interrupt.check()
+                    yield pending.pop(0).result()
+            while pending:
+                interrupt.check()
+                yield pending.pop(0).result()
+        finally:
+            for future in pending:
+                future.cancel()
+
+
+def _resolve_backend(backend: str) -> str:
+    """Name the backend here, so every worker builds the same one."""
+    if backend != "auto":
+        return backend
+    usable = available_backends()
+    if not usable:
+        raise RuntimeError("no occlusion backend: install embreex or python-fcl")
+    return usable[0]
+
+
+def visibility_matrix(
+    environment: Environment,
+    candidates: CandidateTable,
+    targets: TargetSamples,
+    backend: str = "auto",
+    chunk_size: int | None = None,
+    values: str = "binary",
+    tolerance: float = DEFAULT_TOLERANCE,
+    progress: bool | None = None,
+    workers: int | None = None,
+    client: Any | None = None,
+    shard_dir: str | Path | None = None,
+    tile_pairs: int | None = None,
+) -> VisibilityMatrix:
+    """Build the visibility matrix of ``targets`` (rows) from ``candidates`` (columns).
+
+    The work is cut into candidate × position tiles of about ``tile_pairs`` pairs (default
+    2²², or 2²³ on Dask, at most 10⁵ tiles). Per tile: a fused kernel runs depth of field and
+    field of view per (candidate, position), then angle of view, mutual occlusion and the
+    pixel threshold per target sample; one environment-occlusion segment is cast per surviving
+    (candidate, position) — orientations and occluder starts share the line of sight.
+
+    Args:
+        backend: ``"embree"``, ``"fcl"`` or ``"auto"`` (embree when importable).
+        chunk_size: candidates per tile (overrides ``tile_pairs``' choice).
+        values: ``"binary"`` (1 where visible) or ``"density"`` (pixel density, px/m).
+        tolerance: metres cut from both ends of each segment (see :mod:`.backends`).
+        progress: show a progress bar over tiles (None: only in a terminal or notebook).
+        workers: threads on this machine (default: all cores; 1 runs in this thread).
+            Ignored when ``client`` is given.
+        client: a ``dask.distributed.Client``: tiles become tasks on its cluster.
+        shard_dir: write the matrix as shards there (see :mod:`.shards`) and return it
+            lazily instead of assembling it in memory.
+        tile_pairs: candidate × target-sample pairs per tile.
+
+    The result is the same matrix, bit for bit, for every ``workers``, ``client`` and tiling.
+    """
+    if values not in ("binary", "density"):
+        raise ValueError(f"values must be 'binary' or 'density', not {values!r}")
+    started = time.perf_counter()
+    context = BuildContext(environment.mesh, candidates, targets, _resolve_backend(backend),
+                           tolerance, values)
+    if client is None:
+        context.occlusion()  # fail early on a missing backend, before any tile runs
+    n, m = len(candidates), len(targets)
+    default_pairs = DASK_TILE_PAIRS if client is not None else DEFAULT_TILE_PAIRS
+    pairs = max(tile_pairs or default_pairs, -(-n * m // MAX_TILES))
+    tiles = plan_tiles(n, context.offsets, pairs, chunk_size)
+    stats = BuildStats(backend=context.backend, pairs=n * m,
+                       position_pairs=n * len(context.centres))
+    workers = default_workers() if workers is None else max(1, int(workers))
+    if shard_dir is not None:
+        from camplan.visibility.shards import shard_runner
+        run, finish = shard_runner(context, Path(shard_dir), tiles)
+    else:
+        def run(tile: Tile) -> TileResult:
+            return run_tile(context, tile)
+        finish = None
+    if client is not None:
+        from camplan.visibility.cluster import run_on_client
+        results = run_on_client(client, context, tiles, shard_dir)
+        stats.workers = len(client.scheduler_info().get("workers", {}))
+    elif workers == 1 or len(tiles) < 2:
+        results, stats.workers = _serial(run, tiles), 1
+    else:
+        results, stats.workers = _threaded(run, tiles, workers), workers
+    blocks: list[TileResult] = []
+    with progress_bar(len(tiles), "visibility", progress) as advance:
+        for result in results:
+            stats.survived_cheap_tests += result.survived
+            stats.segments_cast += result.segments
+            stats.occlusion_seconds += result.occlusion_seconds
+            stats.visible += result.nnz
+            stats.bytes_returned += result.nbytes
+            if result.rows is not None:
+                blocks.append(result)
+            stats.chunks += 1
+            advance(1)
+    stats.seconds = time.perf_counter() - started
+    if finish is not None:
+        return finish(candidates, targets, stats)
+    matrix = assemble(blocks, (m, n))
+    stats.visible = int(matrix.nnz)
+    stats.seconds = time.perf_counter() - started
+    return VisibilityMatrix(matrix, candidates, targets, stats)

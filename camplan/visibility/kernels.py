@@ -1,0 +1,192 @@
+"""Fused numba kernel of the cheap visibility tests over one candidate × position tile.
+
+One pass per (candidate, target position): depth of field and field of view on the centre;
+then, only if it passes, per target sample at that position: angle of view, mutual occlusion
+and the pixel threshold ‖l'‖ > T, with ‖l'‖ computed once per orientation (occluder starts at
+a position share it). Nothing of the size of the tile's pairs is allocated beyond the output
+buffers.
+
+The definitions of the conditions live in :mod:`.conditions`; this kernel evaluates the same
+expressions in the same order, but decides a test only when its value clears the threshold by
+a margin far above round-off (:data:`MARGIN`). Pairs it cannot decide are returned as
+*ambiguous* and judged by :mod:`.conditions` itself, so the matrix is identical to the
+vectorised reference bit for bit even where numba's libm and numpy's differ in the last ulp.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Relative margin (dimensionless) below which a kernel comparison is left to the reference.
+MARGIN = 1e-9
+
+_FAIL, _PASS, _UNSURE = 0, 1, 2
+
+
+@njit(inline="always", error_model="numpy")
+def _at_least(value, limit, scale):
+    """Tri-state ``value >= limit`` with a margin of MARGIN × scale."""
+    gap = value - limit
+    if gap > MARGIN * scale:
+        return _PASS
+    if gap < -MARGIN * scale:
+        return _FAIL
+    return _UNSURE
+
+
+@njit(inline="always", error_model="numpy")
+def _both(a, b):
+    if a == _FAIL or b == _FAIL:
+        return _FAIL
+    if a == _UNSURE or b == _UNSURE:
+        return _UNSURE
+    return _PASS
+
+
+@njit(inline="always", error_model="numpy")
+def _mod(a, b):
+    """numpy's floating ``np.mod`` (the sign of the divisor)."""
+    r = np.fmod(a, b)
+    if r != 0.0:
+        if (b < 0.0) != (r < 0.0):
+            r += b
+    else:
+        r = math.copysign(0.0, b)
+    return r
+
+
+@njit(inline="always", error_model="numpy")
+def _project(ox, oy, oz, f, r, u, fx, fy):
+    depth = ox * f[0] + oy * f[1] + oz * f[2]
+    x = fx * (ox * r[0] + oy * r[1] + oz * r[2]) / depth
+    y = fy * (ox * u[0] + oy * u[1] + oz * u[2]) / depth
+    return x, y, depth
+
+
+@njit(inline="always", error_model="numpy")
+def _position_state(cx, cy, cz, px, py, pz, f, r, u, fx, fy, half_w, half_h, d_min, d_max):
+    """Depth of field and field of view of centre P from camera C (tri-state)."""
+    ox, oy, oz = px - cx, py - cy, pz - cz
+    distance = math.sqrt(ox * ox + oy * oy + oz * oz)
+    if distance < 1e-12:
+        return _UNSURE
+    state = _both(_at_least(distance, d_min, distance), _at_least(d_max, distance, distance))
+    if state == _FAIL:
+        return _FAIL
+    x, y, depth = _project(ox, oy, oz, f, r, u, fx, fy)
+    state = _both(state, _at_least(depth, 0.0, distance))
+    if state == _FAIL or depth <= 0.0:
+        return _FAIL if state == _FAIL else _UNSURE
+    spread_x = abs(x) + fx * distance / depth
+    spread_y = abs(y) + fy * distance / depth
+    state = _both(state, _at_least(half_w, abs(x), spread_x))
+    return _both(state, _at_least(half_h, abs(y), spread_y))
+
+
+@njit(inline="always", error_model="numpy")
+def _length_state(sx, sy, sz, theta_cos, theta_sin, half_width, cx, cy, cz, f, r, u, fx, fy,
+                  min_pixels):
+    """‖l'‖ > T for the target segment at S with pose (cos θ, sin θ) (tri-state)."""
+    ax, ay = half_width * theta_sin, half_width * -theta_cos
+    o1x, o1y, o1z = (sx + ax) - cx, (sy + ay) - cy, sz - cz
+    o2x, o2y, o2z = (sx - ax) - cx, (sy - ay) - cy, sz - cz
+    x1, y1, d1 = _project(o1x, o1y, o1z, f, r, u, fx, fy)
+    x2, y2, d2 = _project(o2x, o2y, o2z, f, r, u, fx, fy)
+    n1 = math.sqrt(o1x * o1x + o1y * o1y + o1z * o1z)
+    n2 = math.sqrt(o2x * o2x + o2y * o2y + o2z * o2z)
+    state = _both(_at_least(d1, 0.0, n1), _at_least(d2, 0.0, n2))
+    if state != _PASS:
+        return state
+    length = math.hypot(x1 - x2, y1 - y2)
+    spread = length + (fx + fy) * (n1 / d1 + n2 / d2) + min_pixels
+    gap = length - min_pixels  # strict: > T
+    if gap > MARGIN * spread:
+        return _PASS
+    if gap < -MARGIN * spread:
+        return _FAIL
+    return _UNSURE
+
+
+@njit(nogil=True, cache=True, error_model="numpy")
+def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, right, up, fx, fy,
+                     half_w, half_h, d_min, d_max, centres, offsets, sample_position, theta_cos,
+                     theta_sin, view_start, beta_start, cos_limit, occluder_width, mutual,
+                     half_width, min_pixels, seg_cam, seg_pos, sample, sample_seg,
+                     unsure_cam, unsure_sample):
+    """The cheap tests for candidates [cam_lo, cam_hi) × positions [pos_lo, pos_hi).
+
+    Writes survivors into the preallocated outputs and returns their counts
+    ``(segments, survivors, unsure)``: ``seg_cam``/``seg_pos`` one (candidate, position) per
+    segment to cast; ``sample``/``sample_seg`` each surviving target sample and its segment;
+    ``unsure_cam``/``unsure_sample`` pairs for the reference to judge. ``view_start`` is
+    θ − Θ/2 per sample, ``cos_limit`` cos(Θ/2) − 1e-12, ``beta_start`` NaN for no occluder.
+    Capacities: segments ≥ tile positions, survivors and unsure ≥ tile samples × candidates.
+    """
+    two_pi = 2.0 * np.pi
+    n_seg = 0
+    n_sample = 0
+    n_unsure = 0
+    for c in range(cam_lo, cam_hi):
+        cx, cy, cz = cam_position[c, 0], cam_position[c, 1], cam_position[c, 2]
+        f, r, u = forward[c], right[c], up[c]
+        for p in range(pos_lo, pos_hi):
+            state = _position_state(cx, cy, cz, centres[p, 0], centres[p, 1], centres[p, 2],
+                                    f, r, u, fx[c], fy[c], half_w[c], half_h[c], d_min[c],
+                                    d_max[c])
+            if state == _FAIL:
+                continue
+            if state == _UNSURE:
+                for j in range(offsets[p], offsets[p + 1]):
+                    unsure_cam[n_unsure] = c
+                    unsure_sample[n_unsure] = j
+                    n_unsure += 1
+                continue
+            opened = False
+            last_x, last_y, last_z = np.nan, np.nan, np.nan
+            last_cos, last_sin, last_length = np.nan, np.nan, _FAIL
+            distance, sight = 0.0, 0.0
+            for j in range(offsets[p], offsets[p + 1]):
+                sx, sy, sz = sample_position[j, 0], sample_position[j, 1], sample_position[j, 2]
+                tx, ty, tz = cx - sx, cy - sy, cz - sz
+                if sx != last_x or sy != last_y or sz != last_z:
+                    distance = math.sqrt(tx * tx + ty * ty + tz * tz)
+                    sight = math.atan2(ty, tx)
+                    last_x, last_y, last_z = sx, sy, sz
+                    last_cos = np.nan
+                state = _at_least((theta_cos[j] * tx + theta_sin[j] * ty) / distance,
+                                  cos_limit, 1.0)
+                if state == _FAIL:
+                    continue
+                if mutual and not math.isnan(beta_start[j]):
+                    relative = _mod(sight - view_start[j], two_pi)
+                    into = _mod(relative - beta_start[j], two_pi)
+                    state = _both(state, _at_least(into, occluder_width, two_pi))
+                    if into < MARGIN * two_pi or into > two_pi * (1 - MARGIN):
+                        state = _both(state, _UNSURE)
+                    if state == _FAIL:
+                        continue
+                if theta_cos[j] != last_cos or theta_sin[j] != last_sin:
+                    last_length = _length_state(sx, sy, sz, theta_cos[j], theta_sin[j],
+                                                half_width, cx, cy, cz, f, r, u, fx[c], fy[c],
+                                                min_pixels)
+                    last_cos, last_sin = theta_cos[j], theta_sin[j]
+                state = _both(state, last_length)
+                if state == _FAIL:
+                    continue
+                if state == _UNSURE:
+                    unsure_cam[n_unsure] = c
+                    unsure_sample[n_unsure] = j
+                    n_unsure += 1
+                    continue
+                if not opened:
+                    seg_cam[n_seg] = c
+                    seg_pos[n_seg] = p
+                    n_seg += 1
+                    opened = True
+                sample[n_sample] = j
+                sample_seg[n_sample] = n_seg - 1
+                n_sample += 1
+    return n_seg, n_sample, n_unsure

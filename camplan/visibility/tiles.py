@@ -1,0 +1,232 @@
+"""Candidate × position tiles of the visibility build: planning, one tile's work, assembly.
+
+A tile is a block of candidates [cam_lo, cam_hi) × a block of target positions
+[pos_lo, pos_hi). Its work — the fused cheap tests, the reference for the pairs the kernel
+leaves undecided, one occlusion segment per surviving (candidate, position) — depends only on
+the tile and on a :class:`BuildContext`, so tiles can run in any order, on threads or on Dask
+workers, and their sparse blocks assemble into the same CSR.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import trimesh
+from numba import njit
+
+from camplan.cameras import CandidateTable
+from camplan.cameras.model import pixel_density, projected_length_with_axes
+from camplan.targets import TargetSamples
+from camplan.visibility.backends import OcclusionBackend, make_backend
+from camplan.visibility.conditions import CameraArrays, orientation_stage, position_stage
+from camplan.visibility.kernels import cheap_tests_tile
+
+#: Candidate × target-sample pairs per tile by default: about 0.1 s of cheap tests on one core,
+#: so a stop request is honoured within a fraction of a second.
+DEFAULT_TILE_PAIRS = 1 << 22
+#: Most tiles one build hands a scheduler (Dask's per-task overhead is ~1 ms).
+MAX_TILES = 100_000
+
+
+@dataclass(frozen=True)
+class Tile:
+    """Candidates [cam_lo, cam_hi) × target positions [pos_lo, pos_hi)."""
+
+    cam_lo: int
+    cam_hi: int
+    pos_lo: int
+    pos_hi: int
+
+
+@dataclass
+class TileResult:
+    """One tile's sparse block (rows: target samples, cols: candidates, int32; data float32)
+    and its counts. ``rows`` etc. are None when the block went to a shard file."""
+
+    tile: Tile
+    rows: np.ndarray | None
+    cols: np.ndarray | None
+    data: np.ndarray | None
+    nnz: int
+    survived: int
+    segments: int
+    occlusion_seconds: float
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.rows, self.cols, self.data) if a is not None)
+
+
+class BuildContext:
+    """Everything a tile needs, gathered once per build and sent once to each worker.
+
+    The occlusion backend (an Embree scene or an FCL BVH) is not pickled: each process builds
+    it on first use and keeps it in a cache keyed by :attr:`key`, a hash of the mesh, backend
+    and tolerance.
+    """
+
+    def __init__(self, mesh: trimesh.Trimesh, candidates: CandidateTable,
+                 targets: TargetSamples, backend: str, tolerance: float, values: str) -> None:
+        self.mesh, self.backend, self.tolerance, self.values = mesh, backend, tolerance, values
+        self.cameras = CameraArrays.of(candidates)
+        self.targets = targets
+        self.half_w = np.asarray(self.cameras.width, dtype=float) / 2
+        self.half_h = np.asarray(self.cameras.height, dtype=float) / 2
+        self.centres = targets.positions
+        self.offsets = targets.position_offsets.astype(np.int64)
+        # The reference's own per-sample expressions, evaluated by numpy once.
+        self.theta_cos, self.theta_sin = np.cos(targets.theta), np.sin(targets.theta)
+        self.view_start = targets.theta - targets.angle_of_view / 2
+        self.cos_limit = float(np.cos(targets.angle_of_view / 2) - 1e-12)
+        digest = hashlib.sha256()
+        for array in (mesh.vertices, mesh.faces):
+            digest.update(np.ascontiguousarray(array).tobytes())
+        digest.update(f"{backend}:{tolerance!r}".encode())
+        self.key = digest.hexdigest()
+
+    def occlusion(self) -> OcclusionBackend:
+        """This process's backend for the context's mesh (built once, then cached)."""
+        with _CACHE_LOCK:
+            if self.key not in _BACKEND_CACHE:
+                _BACKEND_CACHE[self.key] = make_backend(self.backend, self.mesh, self.tolerance)
+            return _BACKEND_CACHE[self.key]
+
+
+_BACKEND_CACHE: dict[str, OcclusionBackend] = {}
+_CACHE_LOCK = threading.Lock()
+
+
+def plan_tiles(n_candidates: int, offsets: np.ndarray, tile_pairs: int = DEFAULT_TILE_PAIRS,
+               candidates_per_tile: int | None = None) -> list[Tile]:
+    """Tiles of about ``tile_pairs`` pairs covering every candidate × position.
+
+    All positions share one tile column while the targets fit in ``tile_pairs``; beyond, one
+    candidate per tile and the positions split into blocks of about ``tile_pairs`` samples.
+    ``candidates_per_tile`` overrides the candidate block size."""
+    n_positions = len(offsets) - 1
+    m = int(offsets[-1]) if n_positions else 0
+    if n_candidates == 0 or m == 0:
+        return []
+    if candidates_per_tile is not None or m <= tile_pairs:
+        block = candidates_per_tile or max(1, tile_pairs // m)
+        spans = [(0, n_positions)]
+    else:
+        block = 1
+        cuts = np.unique(np.searchsorted(offsets, np.arange(0, m, tile_pairs), side="right") - 1)
+        edges = np.append(cuts, n_positions)
+        spans = list(zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True))
+    return [Tile(c, min(c + block, n_candidates), p0, p1)
+            for c in range(0, n_candidates, block) for p0, p1 in spans]
+
+
+def _judge_unsure(context: BuildContext, cam: np.ndarray, tgt: np.ndarray) -> np.ndarray:
+    """(K,) bool: the reference conditions for pairs the kernel left undecided."""
+    targets = context.targets
+    centre = context.centres[targets.position_index[tgt]]
+    with np.errstate(invalid="ignore", divide="ignore"):  # as in the reference builder
+        ok, _ = orientation_stage(context.cameras, targets, cam, tgt)
+        return position_stage(context.cameras, cam, centre) & ok
+
+
+def run_tile(context: BuildContext, tile: Tile) -> TileResult:
+    """The visible pairs of one tile (see the module docstring)."""
+    cams, targets = context.cameras, context.targets
+    first, last = int(context.offsets[tile.pos_lo]), int(context.offsets[tile.pos_hi])
+    n_cams = tile.cam_hi - tile.cam_lo
+    capacity = n_cams * (last - first)
+    seg_cam = np.empty(n_cams * (tile.pos_hi - tile.pos_lo), np.int32)
+    seg_pos, sample, sample_seg = np.empty_like(seg_cam), np.empty(capacity, np.int32), \
+        np.empty(capacity, np.int32)
+    unsure_cam, unsure_sample = np.empty(capacity, np.int32), np.empty(capacity, np.int32)
+    n_seg, n_sample, n_unsure = cheap_tests_tile(
+        tile.cam_lo, tile.cam_hi, tile.pos_lo, tile.pos_hi, cams.position, cams.forward,
+        cams.right, cams.up, np.asarray(cams.fx, float), np.asarray(cams.fy, float),
+        context.half_w, context.half_h, np.asarray(cams.d_min, float),
+        np.asarray(cams.d_max, float), context.centres, context.offsets, targets.position,
+        context.theta_cos, context.theta_sin, context.view_start, targets.beta_start,
+        context.cos_limit, float(targets.occluder_width), bool(targets.mutual_occlusion),
+        float(targets.half_width), float(targets.min_pixels), seg_cam, seg_pos, sample,
+        sample_seg, unsure_cam, unsure_sample)
+    seg_cam, seg_pos = seg_cam[:n_seg], seg_pos[:n_seg]
+    sample, sample_seg = sample[:n_sample], sample_seg[:n_sample]
+    sample_cam = seg_cam[sample_seg]
+    if n_unsure:
+        seg_cam, seg_pos, sample, sample_seg, sample_cam = _add_unsure(
+            context, seg_cam, seg_pos, sample, sample_seg, sample_cam,
+            unsure_cam[:n_unsure].astype(np.int64), unsure_sample[:n_unsure].astype(np.int64))
+    started = time.perf_counter()
+    blocked = context.occlusion().blocked(cams.position[seg_cam], context.centres[seg_pos])
+    occlusion_seconds = time.perf_counter() - started
+    seen = ~blocked[sample_seg]
+    rows, cols = sample[seen], sample_cam[seen]
+    if n_unsure:  # restore the kernel's order: by candidate, then by target sample
+        order = np.lexsort((rows, cols))
+        rows, cols = rows[order], cols[order]
+    data = None
+    if context.values == "density":
+        length = projected_length_with_axes(
+            targets.position[rows], targets.theta[rows], targets.half_width,
+            cams.position[cols], cams.forward[cols], cams.right[cols], cams.up[cols],
+            cams.fx[cols], cams.fy[cols])
+        data = pixel_density(length, targets.half_width).astype(np.float32)
+    return TileResult(tile, rows, cols, data, int(rows.size), int(sample.size),
+                      int(seg_cam.size), occlusion_seconds)
+
+
+def _add_unsure(context: BuildContext, seg_cam, seg_pos, sample, sample_seg, sample_cam,
+                cam_u: np.ndarray, tgt_u: np.ndarray):
+    """Append the undecided pairs the reference accepts, with a segment for each new
+    (candidate, position)."""
+    keep = _judge_unsure(context, cam_u, tgt_u)
+    cam_u, tgt_u = cam_u[keep], tgt_u[keep]
+    n_positions = len(context.centres)
+    wanted = cam_u * n_positions + context.targets.position_index[tgt_u]
+    keys = seg_cam.astype(np.int64) * n_positions + seg_pos
+    keys = np.concatenate([keys, np.setdiff1d(wanted, keys)])
+    order = np.argsort(keys, kind="stable")
+    seg_u = order[np.searchsorted(keys[order], wanted)]
+    return ((keys // n_positions).astype(np.int32), (keys % n_positions).astype(np.int32),
+            np.concatenate([sample, tgt_u.astype(np.int32)]),
+            np.concatenate([sample_seg, seg_u.astype(np.int32)]),
+            np.concatenate([sample_cam, cam_u.astype(np.int32)]))
+
+
+@njit(nogil=True, cache=True)
+def _scatter_columns(rows, cols, data, cursor, indices, values):
+    """Place a column-major block into CSR arrays; ``cursor`` (M,) is each row's next slot."""
+    for e in range(rows.size):
+        slot = cursor[rows[e]]
+        indices[slot] = cols[e]
+        values[slot] = data[e] if data.size else 1.0
+        cursor[rows[e]] = slot + 1
+
+
+def assemble(results: list[TileResult], shape: tuple[int, int]) -> sp.csr_matrix:
+    """The canonical CSR (sorted indices, float32; binary blocks are 1) of the tiles' blocks.
+
+    Blocks are taken in candidate order, each already sorted by (candidate, target sample),
+    so filling the rows in that order leaves every row's columns sorted: one O(nnz) pass, no
+    sort. The result does not depend on the order of ``results``."""
+    m, n = shape
+    results = sorted(results, key=lambda r: (r.tile.cam_lo, r.tile.pos_lo))
+    counts = np.zeros(m, dtype=np.int64)
+    for r in results:
+        counts += np.bincount(r.rows, minlength=m)
+    nnz = int(counts.sum())
+    index = np.int32 if max(m, n, nnz) < 2**31 - 1 else np.int64
+    indptr = np.zeros(m + 1, dtype=index)
+    np.cumsum(counts, out=indptr[1:])
+    indices, values = np.empty(nnz, dtype=index), np.empty(nnz, dtype=np.float32)
+    cursor = indptr[:-1].astype(np.int64)
+    empty = np.zeros(0, np.float32)
+    for r in results:
+        _scatter_columns(r.rows, r.cols, empty if r.data is None else r.data, cursor, indices,
+                         values)
+    matrix = sp.csr_matrix((values, indices, indptr), shape=shape)
+    matrix.has_sorted_indices = True
+    return matrix
