@@ -152,6 +152,7 @@ def visibility_matrix(
             stats.occlusion_seconds += result.occlusion_seconds
             stats.visible += result.nnz
             stats.bytes_returned += result.nbytes
+            stats.undecided += result.undecided
             if result.rows is not None:
                 blocks.append(result)
             stats.chunks += 1

@@ -19,7 +19,8 @@ class BuildStats:
     ``chunks`` is the number of tiles, ``workers`` the threads or Dask workers that ran them,
     ``bytes_returned`` the bytes of sparse blocks the tiles handed back. ``occlusion_seconds``
     sums the segment queries' time over all workers (so with several workers it can exceed
-    the wall-clock ``seconds``)."""
+    the wall-clock ``seconds``). ``undecided`` counts the pairs the fused kernel left to the
+    reference conditions (values within round-off of a threshold)."""
 
     backend: str
     pairs: int = 0
@@ -32,6 +33,7 @@ class BuildStats:
     occlusion_seconds: float = 0.0
     workers: int = 1
     bytes_returned: int = 0
+    undecided: int = 0
 
     @property
     def pruned_before_casting(self) -> int:

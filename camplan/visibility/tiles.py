@@ -56,6 +56,7 @@ class TileResult:
     survived: int
     segments: int
     occlusion_seconds: float
+    undecided: int = 0
 
     @property
     def nbytes(self) -> int:
@@ -175,7 +176,7 @@ def run_tile(context: BuildContext, tile: Tile) -> TileResult:
             cams.fx[cols], cams.fy[cols])
         data = pixel_density(length, targets.half_width).astype(np.float32)
     return TileResult(tile, rows, cols, data, int(rows.size), int(sample.size),
-                      int(seg_cam.size), occlusion_seconds)
+                      int(seg_cam.size), occlusion_seconds, int(n_unsure))
 
 
 def _add_unsure(context: BuildContext, seg_cam, seg_pos, sample, sample_seg, sample_cam,

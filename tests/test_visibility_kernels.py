@@ -1,0 +1,106 @@
+"""The fused-kernel builder returns the reference builder's CSR bit for bit, on every bundled
+study, on threads, on any tiling, and on pairs that sit exactly on a threshold."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import camplan
+from camplan import interrupt
+from camplan.cameras import CandidateTable
+from camplan.targets import TargetSamples
+from camplan.visibility import build, visibility_matrix
+from camplan.visibility.reference import reference_matrix
+from camplan.visibility.tiles import plan_tiles
+
+STUDIES = sorted((Path(__file__).resolve().parents[1] / "environments").glob("*.yaml"))
+
+
+def assert_identical(a, b):
+    assert a.shape == b.shape
+    assert a.dtype == b.dtype == np.float32
+    assert a.indptr.dtype == b.indptr.dtype and a.indices.dtype == b.indices.dtype
+    np.testing.assert_array_equal(a.indptr, b.indptr)
+    np.testing.assert_array_equal(a.indices, b.indices)
+    np.testing.assert_array_equal(a.data, b.data)
+
+
+@pytest.fixture(scope="module", params=STUDIES, ids=lambda p: p.stem)
+def study(request):
+    return camplan.load_study(request.param)
+
+
+@pytest.mark.parametrize("values", ["binary", "density"])
+def test_identical_to_reference_on_bundled_studies(study, values):
+    reference, counts = reference_matrix(study.environment, study.candidates, study.targets,
+                                         backend="embree", values=values)
+    vm = study.visibility(backend="embree", values=values, progress=False, workers=1)
+    assert_identical(vm.matrix, reference)
+    assert vm.stats.survived_cheap_tests == counts["survived"]
+    assert vm.stats.segments_cast == counts["segments"]
+
+
+def test_threads_and_tilings_give_the_same_matrix():
+    study = camplan.load_study(STUDIES[0].parent / "lab.yaml")
+    serial = study.visibility(backend="embree", progress=False, workers=1)
+    for options in ({"workers": 2, "tile_pairs": 100_000}, {"workers": 2, "tile_pairs": 5_000},
+                    {"workers": 1, "tile_pairs": 777}, {"workers": 3, "chunk_size": 7}):
+        other = study.visibility(backend="embree", progress=False, **options)
+        assert_identical(other.matrix, serial.matrix)
+        assert other.stats.chunks > 1
+
+
+def test_tiles_cover_every_pair_once():
+    offsets = np.array([0, 3, 3, 10, 12, 40, 41])
+    for pairs in (1, 5, 12, 41, 1000):
+        covered = np.zeros((7, 41), dtype=int)
+        for tile in plan_tiles(7, offsets, pairs):
+            covered[tile.cam_lo:tile.cam_hi, offsets[tile.pos_lo]:offsets[tile.pos_hi]] += 1
+        assert (covered == 1).all()
+
+
+def test_pairs_on_a_threshold_are_judged_by_the_reference():
+    """Targets exactly on the image edge and orientations exactly side-on: the kernel must
+    leave them to the reference conditions, and the matrix must still match."""
+    room = camplan.load_study(STUDIES[0].parent / "room10.yaml")
+    kind = room.candidates.camera_types[0]
+    camera = np.array([[0.5, 5.0, room.targets.position[0, 2]]])
+    candidates = CandidateTable(camera, [0.0], [0.0], [0], [0], [kind])
+    half = kind.width / 2 / kind.fx
+    depth = np.linspace(1.0, 6.0, 11)
+    edge = np.column_stack([0.5 + depth, 5.0 - depth * half, np.full(11, camera[0, 2])])
+    mirror = edge * [1, -1, 1] + [0, 10.0, 0]
+    thetas = np.array([0.0, np.pi / 2, np.pi, 3 * np.pi / 2, 0.3])
+    reference_targets = room.targets
+    targets = TargetSamples.product(
+        np.concatenate([edge, mirror]), thetas, None, reference_targets.half_width,
+        angle_of_view=reference_targets.angle_of_view, min_pixels=reference_targets.min_pixels)
+    vm = visibility_matrix(room.environment, candidates, targets, backend="embree",
+                           progress=False, workers=1)
+    reference, _ = reference_matrix(room.environment, candidates, targets, backend="embree")
+    assert vm.stats.undecided > 0
+    assert reference.nnz > 0
+    assert_identical(vm.matrix, reference)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_stop_request_ends_the_build_between_tiles(monkeypatch, workers):
+    study = camplan.load_study(STUDIES[0].parent / "lab.yaml")
+    ran = []
+    real = build.run_tile
+
+    def run_then_stop(context, tile):
+        ran.append(tile)
+        interrupt.request()
+        return real(context, tile)
+
+    monkeypatch.setattr(build, "run_tile", run_then_stop)
+    try:
+        with pytest.raises(interrupt.Interrupted):
+            study.visibility(backend="embree", progress=False, workers=workers, chunk_size=1)
+    finally:
+        interrupt.clear()
+    assert 1 <= len(ran) <= 2 * workers + 1 < len(study.candidates)
