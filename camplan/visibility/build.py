@@ -21,6 +21,7 @@ from camplan.progress import progress_bar
 from camplan.targets import TargetSamples
 from camplan.visibility.backends import DEFAULT_TOLERANCE, available_backends
 from camplan.visibility.matrix import BuildStats, VisibilityMatrix
+from camplan.visibility.shards import ShardedMatrix, write_manifest, write_tile
 from camplan.visibility.tiles import (
     DEFAULT_TILE_PAIRS,
     MAX_TILES,
@@ -91,7 +92,7 @@ def visibility_matrix(
     client: Any | None = None,
     shard_dir: str | Path | None = None,
     tile_pairs: int | None = None,
-) -> VisibilityMatrix:
+) -> VisibilityMatrix | ShardedMatrix:
     """Build the visibility matrix of ``targets`` (rows) from ``candidates`` (columns).
 
     The work is cut into candidate × position tiles of about ``tile_pairs`` pairs (default
@@ -109,8 +110,9 @@ def visibility_matrix(
         workers: threads on this machine (default: all cores; 1 runs in this thread).
             Ignored when ``client`` is given.
         client: a ``dask.distributed.Client``: tiles become tasks on its cluster.
-        shard_dir: write the matrix as shards there (see :mod:`.shards`) and return it
-            lazily instead of assembling it in memory.
+        shard_dir: write the matrix as shards there (see :mod:`.shards`; on a cluster, a
+            directory every worker can write) and return a :class:`ShardedMatrix` instead of
+            assembling the CSR in memory.
         tile_pairs: candidate × target-sample pairs per tile.
 
     The result is the same matrix, bit for bit, for every ``workers``, ``client`` and tiling.
@@ -129,22 +131,26 @@ def visibility_matrix(
     stats = BuildStats(backend=context.backend, pairs=n * m,
                        position_pairs=n * len(context.centres))
     workers = default_workers() if workers is None else max(1, int(workers))
-    if shard_dir is not None:
-        from camplan.visibility.shards import shard_runner
-        run, finish = shard_runner(context, Path(shard_dir), tiles)
+    directory = None if shard_dir is None else Path(shard_dir)
+    if directory is not None:
+        directory.mkdir(parents=True, exist_ok=True)
+        number = {tile: i for i, tile in enumerate(tiles)}
+
+        def run(tile: Tile) -> TileResult:
+            return write_tile(context, directory, number[tile], tile)
     else:
         def run(tile: Tile) -> TileResult:
             return run_tile(context, tile)
-        finish = None
     if client is not None:
         from camplan.visibility.cluster import run_on_client
-        results = run_on_client(client, context, tiles, shard_dir)
+        results = run_on_client(client, context, tiles, directory)
         stats.workers = len(client.scheduler_info().get("workers", {}))
     elif workers == 1 or len(tiles) < 2:
         results, stats.workers = _serial(run, tiles), 1
     else:
         results, stats.workers = _threaded(run, tiles, workers), workers
     blocks: list[TileResult] = []
+    nnz: dict[Tile, int] = {}
     with progress_bar(len(tiles), "visibility", progress) as advance:
         for result in results:
             stats.survived_cheap_tests += result.survived
@@ -155,11 +161,13 @@ def visibility_matrix(
             stats.undecided += result.undecided
             if result.rows is not None:
                 blocks.append(result)
+            nnz[result.tile] = result.nnz
             stats.chunks += 1
             advance(1)
     stats.seconds = time.perf_counter() - started
-    if finish is not None:
-        return finish(candidates, targets, stats)
+    if directory is not None:
+        return write_manifest(directory, candidates, targets, values, tiles,
+                              [nnz[tile] for tile in tiles], stats)
     matrix = assemble(blocks, (m, n))
     stats.visible = int(matrix.nnz)
     stats.seconds = time.perf_counter() - started

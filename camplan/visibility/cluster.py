@@ -1,0 +1,76 @@
+"""Dask: a client from the CLI's options, and visibility tiles as tasks on its cluster.
+
+camplan grows no scheduler of its own: a ``dask.distributed.Client`` — of a ``LocalCluster``,
+an existing scheduler, dask-jobqueue or the Dask Kubernetes operator — runs the same tiles a
+thread pool would. The :class:`~.tiles.BuildContext` (mesh, candidates, targets) is scattered
+to every worker once; each worker builds its occlusion backend once (a cache keyed by the
+context's hash) and returns sparse blocks, or writes them as shards.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from camplan import interrupt
+from camplan.visibility.tiles import BuildContext, Tile, TileResult, run_tile
+
+
+@contextmanager
+def client_from_options(workers: int | None = None, scheduler: str | None = None,
+                        memory_limit: str | None = None) -> Iterator[Any | None]:
+    """Yield a Dask client for ``--workers N`` (a LocalCluster of N single-threaded worker
+    processes) or ``--scheduler ADDRESS`` (an existing cluster), or None when neither is
+    given; close what was opened on exit. ``memory_limit`` (e.g. ``"1GB"``) is per worker.
+
+    Raises ``ValueError`` for both options at once or a worker count below 1."""
+    if workers is not None and scheduler is not None:
+        raise ValueError("give --workers or --scheduler, not both")
+    if workers is None and scheduler is None:
+        yield None
+        return
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler) as client:
+            yield client
+        return
+    if int(workers) < 1:
+        raise ValueError(f"--workers must be at least 1, got {workers}")
+    with LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
+                      memory_limit=memory_limit or "auto", dashboard_address=":0") as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def _remote_tile(tile: Tile, index: int, context: BuildContext,
+                 directory: str | None) -> TileResult:
+    if directory is None:
+        return run_tile(context, tile)
+    from camplan.visibility.shards import write_tile
+
+    return write_tile(context, Path(directory), index, tile)
+
+
+def run_on_client(client: Any, context: BuildContext, tiles: list[Tile],
+                  directory: Path | None = None) -> Iterator[TileResult]:
+    """Tiles as tasks on ``client``'s cluster, results as they complete (any order: the
+    assembly does not depend on it). A stop request cancels the tasks not yet done."""
+    from dask.distributed import as_completed
+
+    if not tiles:
+        return
+    shared = client.scatter(context, broadcast=True, hash=False)
+    futures = client.map(_remote_tile, tiles, list(range(len(tiles))), context=shared,
+                         directory=None if directory is None else str(directory), pure=False)
+    try:
+        for future in as_completed(futures):
+            interrupt.check()
+            result = future.result()
+            future.release()
+            yield result
+    finally:
+        client.cancel(futures)
+        client.cancel(shared)

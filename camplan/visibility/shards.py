@@ -1,0 +1,110 @@
+"""Out-of-core visibility matrices: one sparse block per tile in a directory, read lazily.
+
+On-disk format (a directory, version 1)::
+
+    manifest.json        {"format": "camplan-visibility-shards", "version": 1,
+                          "shape": [M, N], "values": "binary" | "density",
+                          "stats": {...BuildStats...},
+                          "shards": [{"file", "cam_lo", "cam_hi", "pos_lo", "pos_hi", "nnz"}]}
+    axes.npz             the candidates and target samples (as VisibilityMatrix.save writes
+                         them, with an empty matrix)
+    shard-XXXXXX.npz     rows (int32, target-sample index), cols (int32, candidate index),
+                         data (float32; absent for binary) of one tile, sorted by
+                         (candidate, target sample)
+
+A worker holds one tile's block at a time, so its memory is O(nnz of one shard); the client
+keeps only the manifest. :meth:`ShardedMatrix.to_visibility` assembles the in-memory CSR
+(O(nnz)) that the solvers take; :meth:`ShardedMatrix.times_seen` streams the shards.
+Shards are written atomically, the manifest last, so a directory with a manifest is complete.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+from camplan.atomic import atomic_path, write_text
+from camplan.cameras import CandidateTable
+from camplan.targets import TargetSamples
+from camplan.visibility.matrix import BuildStats, VisibilityMatrix
+from camplan.visibility.tiles import BuildContext, Tile, TileResult, assemble, run_tile
+
+FORMAT = "camplan-visibility-shards"
+VERSION = 1
+
+
+def shard_name(index: int) -> str:
+    return f"shard-{index:06d}.npz"
+
+
+def write_tile(context: BuildContext, directory: Path, index: int, tile: Tile) -> TileResult:
+    """Run one tile and write its block to ``directory``; the result keeps only counts."""
+    result = run_tile(context, tile)
+    arrays = {"rows": result.rows, "cols": result.cols}
+    if result.data is not None:
+        arrays["data"] = result.data
+    with atomic_path(directory / shard_name(index)) as temporary, open(temporary, "wb") as f:
+        np.savez(f, **arrays)
+    result.rows = result.cols = result.data = None
+    return result
+
+
+def write_manifest(directory: Path, candidates: CandidateTable, targets: TargetSamples,
+                   values: str, tiles: list[Tile], nnz: list[int],
+                   stats: BuildStats) -> ShardedMatrix:
+    """Write ``axes.npz`` and ``manifest.json`` (last) for shards already on disk."""
+    shape = (len(targets), len(candidates))
+    VisibilityMatrix(sp.csr_matrix(shape, dtype=np.float32), candidates, targets).save(
+        directory / "axes.npz")
+    manifest = {"format": FORMAT, "version": VERSION, "shape": list(shape), "values": values,
+                "stats": asdict(stats),
+                "shards": [{"file": shard_name(i), **asdict(tile), "nnz": int(count)}
+                           for i, (tile, count) in enumerate(zip(tiles, nnz, strict=True))]}
+    write_text(directory / "manifest.json", json.dumps(manifest, indent=1))
+    return ShardedMatrix(directory)
+
+
+@dataclass
+class ShardedMatrix:
+    """A visibility matrix stored as shards in ``directory`` (see the module docstring)."""
+
+    directory: Path
+
+    def __post_init__(self) -> None:
+        self.directory = Path(self.directory)
+        self.manifest = json.loads((self.directory / "manifest.json").read_text())
+        if self.manifest.get("format") != FORMAT or self.manifest.get("version") != VERSION:
+            raise ValueError(f"{self.directory}: not a {FORMAT} v{VERSION} directory")
+        self.shape = tuple(self.manifest["shape"])
+        self.stats = BuildStats(**self.manifest["stats"])
+
+    @property
+    def nnz(self) -> int:
+        return sum(s["nnz"] for s in self.manifest["shards"])
+
+    def blocks(self) -> Iterator[TileResult]:
+        """Each shard's block, one at a time, in candidate order."""
+        for entry in self.manifest["shards"]:
+            with np.load(self.directory / entry["file"]) as f:
+                data = f["data"] if "data" in f.files else None
+                tile = Tile(entry["cam_lo"], entry["cam_hi"], entry["pos_lo"], entry["pos_hi"])
+                yield TileResult(tile, f["rows"], f["cols"], data, int(entry["nnz"]), 0, 0, 0.0)
+
+    def times_seen(self) -> np.ndarray:
+        """(M,) how many candidates see each target sample, streaming the shards."""
+        seen = np.zeros(self.shape[0], dtype=np.int64)
+        for block in self.blocks():
+            seen += np.bincount(block.rows, minlength=self.shape[0])
+        return seen
+
+    def to_visibility(self) -> VisibilityMatrix:
+        """The in-memory :class:`VisibilityMatrix` (the same CSR an in-memory build returns)."""
+        axes = VisibilityMatrix.load(self.directory / "axes.npz")
+        matrix = assemble(list(self.blocks()), self.shape)
+        return VisibilityMatrix(matrix, axes.candidates, axes.targets, self.stats)
+
