@@ -4,6 +4,12 @@ Target samples are drawn afresh — position uniformly over the free floor (or f
 prior), orientation uniformly, occluder start uniformly within the angle of view, height from a
 height model — and judged by the exact visibility model of :mod:`camplan.visibility` for the
 placed cameras only, never by the grid the placement was optimized on.
+
+Draws come in batches of ``batch_size``, each with its own random stream: batch 0 draws from
+``SeedSequence(seed)`` itself, batch i ≥ 1 from its child ``SeedSequence(seed,
+spawn_key=(i − 1,))`` (what ``SeedSequence.spawn`` hands out). A batch's counts depend only on
+its stream, and counts add exactly, so η is the same for a serial run, any number of threads
+and any Dask cluster; a run of one batch draws what a single ``default_rng(seed)`` would.
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from camplan import interrupt
 from camplan.cameras import CandidateTable
 from camplan.progress import progress_bar
 from camplan.study import Study
@@ -216,6 +223,53 @@ def _draw_batch(study: Study, rng: np.random.Generator, n: int, prior,
                          reference.min_pixels, occluder, occluder)
 
 
+def batch_rng(seed: int | None, batch: int) -> np.random.Generator:
+    """The random stream of batch ``batch`` (see the module docstring)."""
+    root = np.random.SeedSequence(seed)
+    if batch == 0:
+        return np.random.default_rng(root)
+    return np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=(batch - 1,)))
+
+
+@dataclass
+class _Tally:
+    """Integer counts of some batches; adding tallies is exact, so order does not matter."""
+
+    visible: int
+    seen_sum: np.ndarray
+    counts: np.ndarray
+    per_camera: np.ndarray
+
+    def __add__(self, other: _Tally) -> _Tally:
+        return _Tally(self.visible + other.visible, self.seen_sum + other.seen_sum,
+                      self.counts + other.counts, self.per_camera + other.per_camera)
+
+
+def _run_batch(study: Study, cameras: CandidateTable, seed: int | None, batch: int, n: int,
+               prior, height_model: HeightModel, k: int, edges, backend: str,
+               workers: int | None) -> _Tally:
+    """Draw batch ``batch`` (``n`` targets) and count what ``cameras`` see of it."""
+    x_edges, y_edges = edges
+    sample = _draw_batch(study, batch_rng(seed, batch), n, prior, height_model)
+    xy = sample.position[:, :2]
+    if len(cameras):
+        vm = visibility_matrix(study.environment, cameras, sample, backend=backend,
+                               progress=False, workers=workers)
+        counts_seen = vm.times_seen()
+        per_camera = np.asarray(vm.binary().sum(axis=0), dtype=np.int64).ravel()
+    else:
+        counts_seen = np.zeros(n, dtype=np.int64)
+        per_camera = np.zeros(0, dtype=np.int64)
+    visible = counts_seen >= k
+    seen_sum = np.zeros((len(x_edges) - 1, len(y_edges) - 1), dtype=np.int64)
+    counts = np.zeros_like(seen_sum)
+    ix = np.clip(np.searchsorted(x_edges, xy[:, 0], side="right") - 1, 0, len(x_edges) - 2)
+    iy = np.clip(np.searchsorted(y_edges, xy[:, 1], side="right") - 1, 0, len(y_edges) - 2)
+    np.add.at(seen_sum, (ix, iy), visible)
+    np.add.at(counts, (ix, iy), 1)
+    return _Tally(int(visible.sum()), seen_sum, counts, per_camera)
+
+
 def monte_carlo(
     study: Study,
     placement: Any | Sequence[int],
@@ -228,6 +282,8 @@ def monte_carlo(
     map_cell: float | None = None,
     backend: str = "auto",
     progress: bool | None = None,
+    workers: int | None = None,
+    client: Any | None = None,
 ) -> MonteCarloEstimate:
     """Estimate η of ``placement`` on ``study`` by ``samples`` fresh draws (vectorized batches).
 
@@ -241,11 +297,18 @@ def monte_carlo(
             (e.g. ``study.prior``), a :class:`FinitePrior`, or anything with
             ``sample(rng, n) -> (xy, theta)``; default uniform position over the free floor
             and uniform orientation.
+        batch_size: draws per batch (each batch has its own random stream, so changing it
+            changes the draws; ``workers`` and ``client`` do not).
         map_cell: cell size of the visibility map in metres (default: the target grid spacing,
             or 1/20 of the floor's larger side).
+        workers: threads for each batch's visibility build (default: all cores).
+        client: a ``dask.distributed.Client``: batches become tasks on its cluster (the study
+            is scattered to every worker once).
     """
     if int(samples) != samples or samples <= 0:
         raise ValueError(f"samples must be a positive integer, got {samples!r}")
+    if int(batch_size) != batch_size or batch_size <= 0:
+        raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
     if isinstance(placement, CandidateTable):  # cameras of their own, e.g. a baseline
         cameras = placement
         chosen = np.arange(len(cameras))
@@ -256,40 +319,39 @@ def monte_carlo(
     if k < 1:
         raise ValueError("k must be at least 1")
     height_model = height_model or HeightModel.fixed()
-    rng = np.random.default_rng(seed)
 
     xmin, ymin, xmax, ymax = study.environment.bounds
     cell = map_cell or study.spec.targets.sampling.spacing or max(xmax - xmin, ymax - ymin) / 20
-    x_edges = np.arange(xmin, xmax + cell, cell)
-    y_edges = np.arange(ymin, ymax + cell, cell)
-    seen_sum = np.zeros((len(x_edges) - 1, len(y_edges) - 1))
-    counts = np.zeros_like(seen_sum)
-    per_camera = np.zeros(len(chosen))
-    visible_total = 0
-    done = 0
+    edges = (np.arange(xmin, xmax + cell, cell), np.arange(ymin, ymax + cell, cell))
+    sizes = [min(batch_size, samples - first) for first in range(0, samples, batch_size)]
+    options = dict(prior=prior, height_model=height_model, k=k, edges=edges, backend=backend)
+    total = _Tally(0, 0, 0, np.zeros(len(chosen), dtype=np.int64))
     with progress_bar(samples, "monte carlo", progress) as advance:
-        while done < samples:
-            n = min(batch_size, samples - done)
-            batch = _draw_batch(study, rng, n, prior, height_model)
-            xy = batch.position[:, :2]
-            if len(chosen):
-                vm = visibility_matrix(study.environment, cameras, batch, backend=backend,
-                                       progress=False)
-                counts_seen = vm.times_seen()
-                per_camera += np.asarray(vm.binary().sum(axis=0)).ravel()
-            else:
-                counts_seen = np.zeros(n, dtype=np.int64)
-            visible = counts_seen >= k
-            visible_total += int(visible.sum())
-            ix = np.clip(np.searchsorted(x_edges, xy[:, 0], side="right") - 1, 0, len(x_edges) - 2)
-            iy = np.clip(np.searchsorted(y_edges, xy[:, 1], side="right") - 1, 0, len(y_edges) - 2)
-            np.add.at(seen_sum, (ix, iy), visible)
-            np.add.at(counts, (ix, iy), 1)
-            done += n
-            advance(n)
+        if client is None:
+            for batch, n in enumerate(sizes):
+                interrupt.check()
+                total = total + _run_batch(study, cameras, seed, batch, n, workers=workers,
+                                           **options)
+                advance(n)
+        else:
+            from dask.distributed import as_completed
+
+            shared = client.scatter(study, broadcast=True, hash=False)
+            futures = client.map(_run_batch, [shared] * len(sizes), [cameras] * len(sizes),
+                                 [seed] * len(sizes), range(len(sizes)), sizes, workers=1,
+                                 pure=False, **options)
+            size_of = {future.key: n for future, n in zip(futures, sizes, strict=True)}
+            try:
+                for future in as_completed(futures):
+                    interrupt.check()
+                    total = total + future.result()
+                    advance(size_of[future.key])
+            finally:
+                client.cancel(futures)
     with np.errstate(invalid="ignore", divide="ignore"):
-        eta_map = np.where(counts > 0, seen_sum / counts, np.nan)
+        eta_map = np.where(total.counts > 0, total.seen_sum / total.counts, np.nan)
     return MonteCarloEstimate(
-        eta=visible_total / samples, ci=wilson_interval(visible_total, samples),
-        samples=int(samples), k=k, map=VisibilityMap(x_edges, y_edges, eta_map, counts),
-        per_camera=per_camera / samples, seed=seed)
+        eta=total.visible / samples, ci=wilson_interval(total.visible, samples),
+        samples=int(samples), k=k,
+        map=VisibilityMap(edges[0], edges[1], eta_map, total.counts.astype(float)),
+        per_camera=total.per_camera / samples, seed=seed)
