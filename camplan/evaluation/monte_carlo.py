@@ -247,14 +247,14 @@ class _Tally:
 
 def _run_batch(study: Study, cameras: CandidateTable, seed: int | None, batch: int, n: int,
                prior, height_model: HeightModel, k: int, edges, backend: str,
-               workers: int | None) -> _Tally:
+               threads: int | None) -> _Tally:
     """Draw batch ``batch`` (``n`` targets) and count what ``cameras`` see of it."""
     x_edges, y_edges = edges
     sample = _draw_batch(study, batch_rng(seed, batch), n, prior, height_model)
     xy = sample.position[:, :2]
     if len(cameras):
         vm = visibility_matrix(study.environment, cameras, sample, backend=backend,
-                               progress=False, workers=workers)
+                               progress=False, workers=threads)
         counts_seen = vm.times_seen()
         per_camera = np.asarray(vm.binary().sum(axis=0), dtype=np.int64).ravel()
     else:
@@ -330,7 +330,7 @@ def monte_carlo(
         if client is None:
             for batch, n in enumerate(sizes):
                 interrupt.check()
-                total = total + _run_batch(study, cameras, seed, batch, n, workers=workers,
+                total = total + _run_batch(study, cameras, seed, batch, n, threads=workers,
                                            **options)
                 advance(n)
         else:
@@ -338,7 +338,7 @@ def monte_carlo(
 
             shared = client.scatter(study, broadcast=True, hash=False)
             futures = client.map(_run_batch, [shared] * len(sizes), [cameras] * len(sizes),
-                                 [seed] * len(sizes), range(len(sizes)), sizes, workers=1,
+                                 [seed] * len(sizes), range(len(sizes)), sizes, threads=1,
                                  pure=False, **options)
             size_of = {future.key: n for future, n in zip(futures, sizes, strict=True)}
             try:

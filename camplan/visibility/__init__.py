@@ -10,9 +10,10 @@ from camplan.visibility.backends import (
 from camplan.visibility.build import visibility_matrix
 from camplan.visibility.conditions import PairReport, explain_pairs
 from camplan.visibility.matrix import BuildStats, VisibilityMatrix
+from camplan.visibility.shards import ShardedMatrix
 
 __all__ = [
     "DEFAULT_TOLERANCE", "BuildStats", "EmbreeBackend", "FclBackend", "PairReport",
-    "VisibilityMatrix", "available_backends", "explain_pairs", "make_backend",
+    "ShardedMatrix", "VisibilityMatrix", "available_backends", "explain_pairs", "make_backend",
     "visibility_matrix",
 ]

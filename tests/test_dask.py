@@ -1,0 +1,86 @@
+"""On a real 2-worker Dask LocalCluster (worker processes): the matrix, the sharded matrix,
+η and greedy's answer equal the serial ones exactly."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import camplan
+from camplan.problems import Problem
+from camplan.solvers import solve
+from camplan.visibility import ShardedMatrix
+from camplan.visibility.cluster import client_from_options
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def client():
+    with client_from_options(workers=2, memory_limit="1GB") as client:
+        client.wait_for_workers(2)
+        yield client
+
+
+@pytest.fixture(scope="module")
+def study():
+    return camplan.load_study(ROOT / "environments" / "lab.yaml")
+
+
+@pytest.fixture(scope="module")
+def serial(study):
+    return study.visibility(backend="embree", progress=False, workers=1)
+
+
+def assert_same(a, b):
+    assert a.shape == b.shape
+    for x, y in ((a.indptr, b.indptr), (a.indices, b.indices), (a.data, b.data)):
+        assert x.dtype == y.dtype
+        np.testing.assert_array_equal(x, y)
+
+
+def test_matrix_on_the_cluster_equals_serial(client, study, serial):
+    vm = study.visibility(backend="embree", progress=False, client=client, tile_pairs=40_000)
+    assert vm.stats.chunks > 10 and vm.stats.workers == 2
+    assert_same(vm.matrix, serial.matrix)
+    assert vm.stats.segments_cast == serial.stats.segments_cast
+
+
+def test_sharded_matrix_on_the_cluster_equals_serial_and_greedy_solves_it(
+        client, study, serial, tmp_path):
+    sharded = study.visibility(backend="embree", progress=False, client=client,
+                               tile_pairs=40_000, shard_dir=tmp_path / "shards")
+    assert isinstance(sharded, ShardedMatrix)
+    assert sharded.stats.bytes_returned == 0  # blocks stayed on the workers' disk side
+    shards = sharded.manifest["shards"]
+    assert len(shards) == sharded.stats.chunks and max(s["nnz"] for s in shards) < sharded.nnz / 4
+    np.testing.assert_array_equal(sharded.times_seen(), serial.times_seen())
+    reread = ShardedMatrix(tmp_path / "shards").to_visibility()
+    assert_same(reread.matrix, serial.matrix)
+    fixed = solve(Problem.from_visibility(reread, study.requirement), "greedy", seed=0)
+    expected = solve(Problem.from_visibility(serial, study.requirement), "greedy", seed=0)
+    np.testing.assert_array_equal(fixed.chosen, expected.chosen)
+    assert fixed.objective == expected.objective
+
+
+def test_greedy_from_a_cluster_matrix_equals_serial(client, study, serial):
+    vm = study.visibility(backend="embree", progress=False, client=client)
+    ours = solve(Problem.from_visibility(vm, study.requirement), "greedy", seed=0)
+    theirs = solve(Problem.from_visibility(serial, study.requirement), "greedy", seed=0)
+    np.testing.assert_array_equal(ours.chosen, theirs.chosen)
+
+
+def test_monte_carlo_on_the_cluster_equals_serial_and_threads(client, study):
+    placement = solve(Problem.from_visibility(study.visibility(progress=False),
+                                              study.requirement), "greedy", seed=0)
+    options = dict(samples=3_000, seed=7, batch_size=700, progress=False)
+    serial = camplan.monte_carlo(study, placement, workers=1, **options)
+    threads = camplan.monte_carlo(study, placement, workers=2, **options)
+    cluster = camplan.monte_carlo(study, placement, client=client, **options)
+    for other in (threads, cluster):
+        assert other.eta == serial.eta
+        np.testing.assert_array_equal(other.per_camera, serial.per_camera)
+        np.testing.assert_array_equal(other.map.counts, serial.map.counts)
+    assert 0 < serial.eta < 1
