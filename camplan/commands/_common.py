@@ -46,9 +46,9 @@ def load(study_path: Path):
         fail(str(error))
 
 
-def build_matrix(study, backend: str = "auto"):
+def build_matrix(study, backend: str = "auto", client=None):
     try:
-        return study.visibility(backend=backend)
+        return study.visibility(backend=backend, client=client)
     except (ValueError, RuntimeError) as error:
         fail(f"--backend: {error}")
 
@@ -139,11 +139,12 @@ def run_solver(problem, solver: str, time_limit: float | None, seed: int, bound:
         fail(f"--solver: {error}")
 
 
-def estimate_eta(study, placement, samples: int, seed: int, k: int | None):
+def estimate_eta(study, placement, samples: int, seed: int, k: int | None, client=None):
     from camplan.evaluation import monte_carlo
 
     map_cell = (study.spec.targets.sampling.spacing or 1.0) / 2
-    return monte_carlo(study, placement, samples=samples, seed=seed, k=k, map_cell=map_cell)
+    return monte_carlo(study, placement, samples=samples, seed=seed, k=k, map_cell=map_cell,
+                       client=client)
 
 
 def placement_map(study, cameras, estimate, path: Path, title: str) -> None:

@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from camplan.atomic import write_text
+from camplan.commands._cluster import SchedulerOption, WorkersOption, open_cluster
 from camplan.commands._common import (
     JsonOption,
     PlacementArgument,
@@ -27,6 +28,7 @@ from camplan.errors import StudyError
 
 
 def evaluate(
+    ctx: typer.Context,
     study_path: StudyArgument,
     placement_path: PlacementArgument,
     samples: SamplesOption = 100_000,
@@ -35,10 +37,13 @@ def evaluate(
     out: Annotated[Path | None, typer.Option(help="folder for map.png and evaluation.json")]
     = None,
     as_json: JsonOption = False,
+    workers: WorkersOption = None,
+    scheduler: SchedulerOption = None,
 ) -> None:
     """Monte-Carlo η of a placement file, each camera's contribution, and a map."""
     from camplan.report.placement import read_placement
 
+    client = open_cluster(ctx, workers, scheduler)
     study = load(study_path)
     try:
         placement = read_placement(placement_path, study)
@@ -46,7 +51,7 @@ def evaluate(
         fail(str(error))
     if samples <= 0:
         fail(f"--samples: must be positive, got {samples}")
-    estimate = estimate_eta(study, placement.cameras, samples, seed, k)
+    estimate = estimate_eta(study, placement.cameras, samples, seed, k, client)
     cameras = placement.cameras
     rows = [{"camera": i + 1, "candidate": int(placement.candidate[i]),
              "type": cameras.camera_types[cameras.type[i]].name,

@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from camplan.atomic import write_text
+from camplan.commands._cluster import SchedulerOption, WorkersOption, open_cluster
 from camplan.commands._common import (
     JsonOption,
     SamplesOption,
@@ -44,6 +45,7 @@ def _result_table(summary: dict) -> Table:
 
 
 def optimize(
+    ctx: typer.Context,
     study_path: StudyArgument,
     solver: Annotated[str, typer.Option(help="solver name (see `camplan solvers`)")] = "bip",
     cameras: Annotated[int | None, typer.Option(help="FIX_CAM: at most m cameras")] = None,
@@ -57,6 +59,8 @@ def optimize(
         help="MIN_CAM: drop samples no candidate set can see k times")] = False,
     out: Annotated[Path, typer.Option(help="output folder")] = Path("results/optimize"),
     as_json: JsonOption = False,
+    workers: WorkersOption = None,
+    scheduler: SchedulerOption = None,
 ) -> None:
     """Choose cameras for a study; write placement.yaml, map.png, summary.json, summary.md."""
     from camplan.report.placement import write_placement
@@ -64,8 +68,9 @@ def optimize(
     check_solver(solver)
     if bound is not None and bound not in ("lp", "sdp"):
         fail(f"--bound: expected lp or sdp, got {bound!r}")
+    client = open_cluster(ctx, workers, scheduler)
     study = load(study_path)
-    vm = build_matrix(study)
+    vm = build_matrix(study, client=client)
     problem = make_problem(study, vm, cameras, coverage, k, drop_unreachable)
     result = run_solver(problem, solver, time_limit, seed, bound)
     summary = {"study": study.name, "solver": solver, "problem": repr(problem),
@@ -79,7 +84,7 @@ def optimize(
             typer.echo(dumps(summary))
         fail(f"{study_path}: {solver} found no feasible placement ({result.status}"
               f"{': ' + result.message if result.message else ''})", code=1)
-    estimate = estimate_eta(study, result, samples, seed, problem.k)
+    estimate = estimate_eta(study, result, samples, seed, problem.k, client)
     summary.update(eta=estimate.eta, eta_ci=list(estimate.ci))
     out.mkdir(parents=True, exist_ok=True)
     write_placement(out / "placement.yaml", study, result.chosen, {

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from camplan.commands._cluster import SchedulerOption, WorkersOption, open_cluster
 from camplan.commands._common import (
     BackendOption,
     JsonOption,
@@ -50,18 +51,22 @@ def _visibility_table(summary: dict, title: str) -> Table:
 
 
 def visibility(
+    ctx: typer.Context,
     study_path: StudyArgument,
     backend: BackendOption = "auto",
     save: Annotated[Path | None, typer.Option("--save", help="write the matrix (.npz)")] = None,
     as_json: JsonOption = False,
     plot: Annotated[Path | None, typer.Option("--plot", help="write a coverage map (.png)")]
     = None,
+    workers: WorkersOption = None,
+    scheduler: SchedulerOption = None,
 ) -> None:
     """Build the visibility matrix of a study and report its size and cost."""
     check_suffix(save, ".npz", "--save")
     check_suffix(plot, ".png", "--plot")
+    client = open_cluster(ctx, workers, scheduler)
     study = load(study_path)
-    vm = build_matrix(study, backend)
+    vm = build_matrix(study, backend, client)
     summary = {"study": study.name, **vm.summary()}
     if save is not None:
         vm.save(save)

@@ -34,7 +34,7 @@ def client_from_options(workers: int | None = None, scheduler: str | None = None
     from dask.distributed import Client, LocalCluster
 
     if scheduler is not None:
-        with Client(scheduler) as client:
+        with Client(scheduler, timeout="5s") as client:
             yield client
         return
     if int(workers) < 1:
