@@ -1,9 +1,13 @@
-"""Visibility-matrix benchmark: Embree vs FCL on a coarse and a dense discretization.
+"""Visibility-matrix benchmark: the fused kernels vs the numpy builder they replace, Embree vs FCL.
 
 For room10 and office_mesh, at the bundled (coarse) discretization and at a dense one of at
-least 10^8 camera–target pairs, report pairs, pairs surviving the cheap tests, segments cast,
-seconds, pairs per second and peak traced memory for each backend, plus the Embree/FCL speed
-ratio measured in the same run. Writes ``results/visibility_benchmark.md``.
+least 10^8 camera–target pairs, each builder runs in a fresh process: the fused kernels on one
+thread and on two, the previous numpy builder (``camplan.visibility.reference``) and the fused
+kernels with FCL. Reported: pairs, survivors of the cheap tests, segments cast, wall and CPU
+seconds, the occlusion queries' CPU seconds, pairs per wall second and per CPU second, the
+whole build's CPU time over the occlusion queries' CPU time, peak memory, and whether every
+matrix equals the numpy builder's bit for bit. The load average is printed with each case
+(the machine is shared). Writes ``results/visibility_benchmark.md``.
 
     python benchmarks/visibility.py            # everything (the dense FCL runs take minutes)
     python benchmarks/visibility.py --quick    # coarse cases only
@@ -14,6 +18,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import multiprocessing
+import os
 import platform
 import resource
 import time
@@ -24,6 +29,7 @@ import numpy as np
 
 from camplan.atomic import write_text
 from camplan.study import Study, StudySpec, load_study
+from camplan.visibility import visibility_matrix
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,27 +52,48 @@ def dense_office(spec: StudySpec) -> StudySpec:
     return spec.model_copy(update={"mounts": mounts, "targets": targets})
 
 
-def _build_in_this_process(spec: StudySpec, base_dir: Path, backend: str) -> dict:
+def _build_in_this_process(spec: StudySpec, base_dir: Path, builder: str) -> dict:
+    from camplan.visibility.reference import reference_matrix
+
     study = Study.from_spec(spec, base_dir)
-    started = time.perf_counter()
-    vm = study.visibility(backend=backend, progress=False)
-    seconds = time.perf_counter() - started
+    if builder != "reference":  # load the compiled kernels before timing
+        visibility_matrix(study.environment, study.candidates.subset(np.arange(1)),
+                          study.targets, progress=False)
+    started, cpu = time.perf_counter(), time.process_time()
+    if builder == "reference":
+        matrix, counts = reference_matrix(study.environment, study.candidates, study.targets,
+                                          backend="embree")
+        survived, segments = counts["survived"], counts["segments"]
+        occlusion_cpu = float("nan")
+    else:
+        backend, workers = {"fused-1": ("embree", 1), "fused-2": ("embree", 2),
+                            "fused-1-fcl": ("fcl", 1)}[builder]
+        vm = study.visibility(backend=backend, progress=False, workers=workers)
+        matrix, stats = vm.matrix, vm.stats
+        survived, segments = stats.survived_cheap_tests, stats.segments_cast
+        occlusion_cpu = stats.occlusion_cpu_seconds
+    seconds, cpu_seconds = time.perf_counter() - started, time.process_time() - cpu
     peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    stats = vm.stats
-    pattern = hashlib.sha256(vm.matrix.indptr.tobytes() + vm.matrix.indices.tobytes())
-    return {"pairs": stats.pairs, "survived": stats.survived_cheap_tests,
-            "segments": stats.segments_cast, "nonzeros": stats.visible, "seconds": seconds,
-            "occlusion_seconds": stats.occlusion_seconds,
-            "pairs_per_second": stats.pairs / seconds, "peak_mb": peak_kb / 1024,
-            "pattern": pattern.hexdigest()}
+    pairs = len(study.candidates) * len(study.targets)
+    digest = hashlib.sha256(matrix.indptr.tobytes() + matrix.indices.tobytes()
+                            + matrix.data.tobytes())
+    return {"pairs": pairs, "survived": survived, "segments": segments, "nonzeros": matrix.nnz,
+            "seconds": seconds, "cpu_seconds": cpu_seconds, "occlusion_cpu": occlusion_cpu,
+            "peak_mb": peak_kb / 1024, "digest": digest.hexdigest()}
 
 
-def measure(study: Study, backend: str) -> dict:
+def measure(study: Study, builder: str) -> dict:
     """Build in a fresh process, so its peak resident memory belongs to this case alone."""
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
         return pool.submit(_build_in_this_process, study.spec, ROOT / "environments",
-                           backend).result()
+                           builder).result()
+
+
+BUILDERS = {"fused-1": "fused kernels, 1 thread, Embree",
+            "fused-2": "fused kernels, 2 threads, Embree",
+            "reference": "previous numpy builder, Embree (baseline)",
+            "fused-1-fcl": "fused kernels, 1 thread, FCL"}
 
 
 def main() -> None:
@@ -83,36 +110,47 @@ def main() -> None:
         if not args.quick:
             cases.append((f"{name} dense", Study.from_spec(densify(coarse.spec), path.parent,
                                                            name=f"{name}-dense")))
-    header = ("| case | backend | pairs | survived cheap tests | segments cast | nonzeros "
-              "| seconds | occlusion s | pairs/s | peak MB | speed-up total | speed-up occlusion |")
-    lines = [header, "|" + "---|" * 12]
+    header = ("| case | builder | load avg | pairs | survived cheap tests | segments cast "
+              "| nonzeros | wall s | CPU s | occlusion CPU s | pairs/s (wall) | pairs/CPU-s "
+              "| CPU / occlusion CPU | speed-up vs numpy (CPU) | peak MB | same matrix |")
+    lines = [header, "|" + "---|" * 16]
     for label, study in cases:
-        results = {backend: measure(study, backend) for backend in ("embree", "fcl")}
-        identical = results["embree"]["pattern"] == results["fcl"]["pattern"]
-        total = results["fcl"]["seconds"] / results["embree"]["seconds"]
-        occlusion = results["fcl"]["occlusion_seconds"] / results["embree"]["occlusion_seconds"]
-        for backend, r in results.items():
-            speeds = (f"{total:.1f}× | {occlusion:.1f}×" if backend == "embree"
-                      else "1 (baseline) | 1 (baseline)")
+        results = {}
+        for builder in BUILDERS:
+            load = os.getloadavg()[0]
+            results[builder] = r = measure(study, builder)
+            r["load"] = load
+        baseline = results["reference"]
+        for builder, r in results.items():
+            timed_queries = r["occlusion_cpu"] > 0  # the numpy builder does not split them
+            occlusion = f"{r['occlusion_cpu']:.2f}" if timed_queries else "—"
+            ratio = f"{r['cpu_seconds'] / r['occlusion_cpu']:.1f}×" if timed_queries else "—"
             lines.append(
-                f"| {label} | {backend} | {r['pairs']:.3g} | {r['survived']:.3g} "
-                f"| {r['segments']:.3g} | {r['nonzeros']:.3g} | {r['seconds']:.2f} "
-                f"| {r['occlusion_seconds']:.2f} | {r['pairs_per_second']:.3g} "
-                f"| {r['peak_mb']:.0f} | {speeds} |")
-        lines.append(f"| {label} | matrices identical: {identical} |" + " |" * 10)
-        print("\n".join(lines[-3:]), flush=True)
+                f"| {label} | {BUILDERS[builder]} | {r['load']:.1f} | {r['pairs']:.3g} "
+                f"| {r['survived']:.3g} | {r['segments']:.3g} | {r['nonzeros']:.3g} "
+                f"| {r['seconds']:.2f} | {r['cpu_seconds']:.2f} "
+                f"| {occlusion} "
+                f"| {r['pairs'] / r['seconds']:.3g} | {r['pairs'] / r['cpu_seconds']:.3g} "
+                f"| {ratio} "
+                f"| {baseline['cpu_seconds'] / r['cpu_seconds']:.1f}× | {r['peak_mb']:.0f} "
+                f"| {r['digest'] == baseline['digest']} |")
+        print("\n".join(lines[-len(results):]), flush=True)
     text = "\n".join([
         "# Visibility-matrix benchmark", "",
-        f"Machine: {platform.processor() or platform.machine()}, "
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"{platform.python_implementation()} {platform.python_version()}, numpy "
-        f"{np.__version__}. Produced by `python benchmarks/visibility.py`.", "",
-        "Pairs are candidate × target-sample combinations; the cheap tests (depth of field, "
+        f"{np.__version__}. Produced by `python benchmarks/visibility.py`. The machine is "
+        "shared with other developers' work: the load average (1 min) before each run is in "
+        "the table, and CPU seconds are the steadier measure (a 1-thread build's CPU time is "
+        "the work one core does).", "",
+        "Pairs are candidate × target-sample combinations. The cheap tests (depth of field, "
         "field of view, angle of view, mutual occlusion, pixel threshold) run before any "
         "segment is cast, and one segment serves every orientation and occluder start at a "
-        "position. Peak MB is the peak resident memory of a fresh process that loads the study "
-        "and builds the matrix (Python and libraries included). Speed-ups are FCL seconds / "
-        "Embree seconds in the same run, for the whole build and for the segment queries "
-        "alone (the cheap tests are shared code).", "",
+        "position. *CPU / occlusion CPU* is the whole build's CPU time over the CPU time of "
+        "the segment queries alone (shortening, nudging and the Embree/FCL calls). Peak MB is "
+        "the peak resident memory of a fresh process that loads the study and builds the "
+        "matrix (Python and libraries included). *Same matrix* compares indptr, indices and "
+        "data with the previous numpy builder's CSR.", "",
         *lines, ""])
     write_text(args.out, text)
     print(f"wrote {args.out}")

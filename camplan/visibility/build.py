@@ -159,6 +159,7 @@ def visibility_matrix(
             stats.visible += result.nnz
             stats.bytes_returned += result.nbytes
             stats.undecided += result.undecided
+            stats.occlusion_cpu_seconds += result.occlusion_cpu_seconds
             if result.rows is not None:
                 blocks.append(result)
             nnz[result.tile] = result.nnz

@@ -20,7 +20,8 @@ class BuildStats:
     ``bytes_returned`` the bytes of sparse blocks the tiles handed back. ``occlusion_seconds``
     sums the segment queries' time over all workers (so with several workers it can exceed
     the wall-clock ``seconds``). ``undecided`` counts the pairs the fused kernel left to the
-    reference conditions (values within round-off of a threshold)."""
+    reference conditions (values within round-off of a threshold). ``occlusion_cpu_seconds``
+    is the CPU time of the segment queries (steadier than wall time on a loaded machine)."""
 
     backend: str
     pairs: int = 0
@@ -34,6 +35,7 @@ class BuildStats:
     workers: int = 1
     bytes_returned: int = 0
     undecided: int = 0
+    occlusion_cpu_seconds: float = 0.0
 
     @property
     def pruned_before_casting(self) -> int:

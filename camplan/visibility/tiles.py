@@ -57,6 +57,7 @@ class TileResult:
     segments: int
     occlusion_seconds: float
     undecided: int = 0
+    occlusion_cpu_seconds: float = 0.0
 
     @property
     def nbytes(self) -> int:
@@ -160,9 +161,10 @@ def run_tile(context: BuildContext, tile: Tile) -> TileResult:
         seg_cam, seg_pos, sample, sample_seg, sample_cam = _add_unsure(
             context, seg_cam, seg_pos, sample, sample_seg, sample_cam,
             unsure_cam[:n_unsure].astype(np.int64), unsure_sample[:n_unsure].astype(np.int64))
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.thread_time()
     blocked = context.occlusion().blocked(cams.position[seg_cam], context.centres[seg_pos])
     occlusion_seconds = time.perf_counter() - started
+    occlusion_cpu = time.thread_time() - cpu_started
     seen = ~blocked[sample_seg]
     rows, cols = sample[seen], sample_cam[seen]
     if n_unsure:  # restore the kernel's order: by candidate, then by target sample
@@ -176,7 +178,7 @@ def run_tile(context: BuildContext, tile: Tile) -> TileResult:
             cams.fx[cols], cams.fy[cols])
         data = pixel_density(length, targets.half_width).astype(np.float32)
     return TileResult(tile, rows, cols, data, int(rows.size), int(sample.size),
-                      int(seg_cam.size), occlusion_seconds, int(n_unsure))
+                      int(seg_cam.size), occlusion_seconds, int(n_unsure), occlusion_cpu)
 
 
 def _add_unsure(context: BuildContext, seg_cam, seg_pos, sample, sample_seg, sample_cam,
