@@ -35,6 +35,8 @@ from camplan.visibility.tiles import (
 
 #: Pairs per tile on a Dask cluster: ≥ 100 ms of work per task at ~5e7 pairs/s.
 DASK_TILE_PAIRS = 1 << 23
+#: Smallest default tile (pairs), when a small build is split so every worker has work.
+MIN_TILE_PAIRS = 1 << 18
 
 
 def default_workers() -> int:
@@ -96,7 +98,8 @@ def visibility_matrix(
     """Build the visibility matrix of ``targets`` (rows) from ``candidates`` (columns).
 
     The work is cut into candidate × position tiles of about ``tile_pairs`` pairs (default
-    2²², or 2²³ on Dask, at most 10⁵ tiles). Per tile: a fused kernel runs depth of field and
+    2²², or 2²³ on Dask — smaller, down to 2¹⁸, so each worker gets about four tiles — and at
+    most 10⁵ tiles). Per tile: a fused kernel runs depth of field and
     field of view per (candidate, position), then angle of view, mutual occlusion and the
     pixel threshold per target sample; one environment-occlusion segment is cast per surviving
     (candidate, position) — orientations and occluder starts share the line of sight.
@@ -125,12 +128,16 @@ def visibility_matrix(
     if client is None:
         context.occlusion()  # fail early on a missing backend, before any tile runs
     n, m = len(candidates), len(targets)
-    default_pairs = DASK_TILE_PAIRS if client is not None else DEFAULT_TILE_PAIRS
-    pairs = max(tile_pairs or default_pairs, -(-n * m // MAX_TILES))
-    tiles = plan_tiles(n, context.offsets, pairs, chunk_size)
+    workers = default_workers() if workers is None else max(1, int(workers))
+    if client is not None:
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+    pairs = tile_pairs
+    if pairs is None:  # the default size, or smaller so every worker gets about four tiles
+        pairs = DASK_TILE_PAIRS if client is not None else DEFAULT_TILE_PAIRS
+        pairs = min(pairs, max(MIN_TILE_PAIRS, -(-n * m // (4 * workers))))
+    tiles = plan_tiles(n, context.offsets, max(pairs, -(-n * m // MAX_TILES)), chunk_size)
     stats = BuildStats(backend=context.backend, pairs=n * m,
                        position_pairs=n * len(context.centres))
-    workers = default_workers() if workers is None else max(1, int(workers))
     directory = None if shard_dir is None else Path(shard_dir)
     if directory is not None:
         directory.mkdir(parents=True, exist_ok=True)
@@ -143,8 +150,7 @@ def visibility_matrix(
             return run_tile(context, tile)
     if client is not None:
         from camplan.visibility.cluster import run_on_client
-        results = run_on_client(client, context, tiles, directory)
-        stats.workers = len(client.scheduler_info().get("workers", {}))
+        results, stats.workers = run_on_client(client, context, tiles, directory), workers
     elif workers == 1 or len(tiles) < 2:
         results, stats.workers = _serial(run, tiles), 1
     else:

@@ -1,0 +1,208 @@
+"""Scale benchmark: 1 thread vs 2 threads vs 2 Dask workers on the city generator at three sizes.
+
+For ``environments/make_city.py`` districts of 2 × 2, 3 × 3 and 4 × 4 blocks, the visibility
+matrix is built in a fresh Python process per mode: one thread, two threads, a 2-worker Dask
+``LocalCluster`` (worker processes, one thread each) returning sparse blocks, and the same
+cluster writing shards (each worker holds one tile's block at a time). Reported per run: wall
+seconds, pairs per second, peak resident memory of the process (threads) or of each worker
+(Dask; Python, numba and Embree included), bytes moved (the context broadcast to each worker
+plus the blocks returned), and whether the matrix equals the 1-thread one bit for bit. The
+load average before each run is recorded: the machine is shared.
+
+The measured cost per pair (CPU seconds of the 1-thread build at the largest size) and the
+per-task overhead are then extrapolated, with the formula shown, to 10^5 candidates × 10^7
+targets on 100 workers. Writes ``results/scale.md``.
+
+    python benchmarks/scale.py            # three sizes (a few minutes on an idle machine)
+    python benchmarks/scale.py --quick    # sizes 1 and 2 only
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import importlib.util
+import json
+import os
+import pickle
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _report import ENVIRONMENTS, markdown_table, write_result
+
+MODES = {"threads-1": "1 thread", "threads-2": "2 threads", "dask-2": "2 Dask workers",
+         "dask-2-shards": "2 Dask workers, shards"}
+
+
+def _make_city():
+    spec = importlib.util.spec_from_file_location("make_city", ENVIRONMENTS / "make_city.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _digest(matrix) -> str:
+    return hashlib.sha256(matrix.indptr.tobytes() + matrix.indices.tobytes()
+                          + matrix.data.tobytes()).hexdigest()
+
+
+def run_one(study_path: str, mode: str) -> dict:
+    """One build in this (fresh) process; the numbers as a dictionary."""
+    import numpy as np
+
+    import camplan
+    from camplan.visibility import visibility_matrix
+    from camplan.visibility.cluster import client_from_options
+    from camplan.visibility.tiles import BuildContext
+
+    study = camplan.load_study(study_path)
+    env, cands, targets = study.environment, study.candidates, study.targets
+    visibility_matrix(env, cands.subset(np.arange(1)), targets, progress=False)  # warm kernels
+    out: dict = {"candidates": len(cands), "targets": len(targets),
+                 "pairs": len(cands) * len(targets)}
+    if mode.startswith("threads"):
+        workers = int(mode.split("-")[1])
+        started, cpu = time.perf_counter(), time.process_time()
+        vm = visibility_matrix(env, cands, targets, progress=False, workers=workers)
+        out.update(seconds=time.perf_counter() - started, cpu=time.process_time() - cpu,
+                   peak_mb=[resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024],
+                   moved=0, tiles=vm.stats.chunks, nnz=vm.matrix.nnz, digest=_digest(vm.matrix))
+        return out
+    context = BuildContext(env.mesh, cands, targets, "embree", 1e-3, "binary")
+    with client_from_options(workers=2) as client, tempfile.TemporaryDirectory() as scratch:
+        client.wait_for_workers(2)
+        shard_dir = Path(scratch) / "shards" if mode.endswith("shards") else None
+        # warm each worker's kernels and Embree scene on a two-candidate matrix (not timed)
+        for _ in range(2):
+            visibility_matrix(env, cands.subset(np.arange(2)), targets, progress=False,
+                              client=client)
+        client.run(_reset_peak)
+        started = time.perf_counter()
+        vm = visibility_matrix(env, cands, targets, progress=False, client=client,
+                               shard_dir=shard_dir)
+        seconds = time.perf_counter() - started
+        peaks = sorted(client.run(_peak_mb).values())
+        if shard_dir is not None:
+            vm = vm.to_visibility()
+        out.update(seconds=seconds, cpu=None, peak_mb=peaks, tiles=vm.stats.chunks,
+                   moved=2 * len(pickle.dumps(context)) + vm.stats.bytes_returned,
+                   nnz=vm.matrix.nnz, digest=_digest(vm.matrix))
+    return out
+
+
+def _reset_peak() -> None:
+    """Linux: reset this process's peak RSS so it measures the timed build only."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        pass
+
+
+def _peak_mb() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def measure(study_path: Path, mode: str) -> dict:
+    load = os.getloadavg()[0]
+    completed = subprocess.run([sys.executable, __file__, "--one", str(study_path), mode],
+                               capture_output=True, text=True, check=True)
+    result = json.loads(completed.stdout.strip().splitlines()[-1])
+    result["load"] = load
+    return result
+
+
+def extrapolation(largest: dict, dask: dict) -> str:
+    """The formula and its numbers for 10^5 candidates × 10^7 targets on 100 workers."""
+    n, m, workers = 1e5, 1e7, 100
+    pairs = n * m
+    per_pair = largest["cpu"] / largest["pairs"]
+    tile_pairs = max(1 << 23, pairs / 1e5)
+    tasks = pairs / tile_pairs
+    overhead = max(dask["seconds"] - largest["seconds"] / 2, 0.0) / max(dask["tiles"], 1)
+    density = largest["nnz"] / largest["pairs"]
+    compute = pairs * per_pair / workers
+    scheduling = tasks * 1e-3  # Dask's documented ~1 ms of scheduler time per task
+    bytes_out = density * pairs * 8
+    context_bytes = m * 120 + n * 130
+    rows = [["pairs N·M", f"{pairs:.3g}"],
+            ["c: CPU seconds per pair (1 thread, largest city)", f"{per_pair:.3g}"],
+            ["tile size (pairs) = max(2^23, N·M / 10^5)", f"{tile_pairs:.3g}"],
+            ["tasks", f"{tasks:.3g}"],
+            ["compute N·M·c / W (s)", f"{compute:.4g}"],
+            ["scheduler: tasks × 1 ms (s)", f"{scheduling:.4g}"],
+            ["measured extra Dask time per tile here (s)", f"{overhead:.3g}"],
+            ["estimated wall ≈ max(compute, scheduler) + tasks/W × extra (s)",
+             f"{max(compute, scheduling) + tasks / workers * overhead:.4g}"],
+            ["nonzeros at the measured density", f"{density * pairs:.3g}"],
+            ["blocks returned or sharded (8 B per binary nonzero)", f"{bytes_out / 1e9:.3g} GB"],
+            ["context per worker (≈120 B per target, 130 B per candidate)",
+             f"{context_bytes / 1e9:.3g} GB"]]
+    return markdown_table(["quantity", "value"], rows)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="sizes 1 and 2 only")
+    parser.add_argument("--one", nargs=2, metavar=("STUDY", "MODE"), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.one:
+        print(json.dumps(run_one(*args.one)))
+        return
+    sizes = (1, 2) if args.quick else (2, 3, 4)
+    make_city = _make_city()
+    rows, by_size = [], {}
+    with tempfile.TemporaryDirectory() as scratch:
+        for blocks in sizes:
+            path = make_city.write_city(blocks, Path(scratch) / f"city_{blocks}.yaml")
+            results = {mode: measure(path, mode) for mode in MODES}
+            by_size[blocks] = results
+            base = results["threads-1"]
+            for mode, r in results.items():
+                rows.append([f"{blocks}×{blocks}", r["candidates"], r["targets"],
+                             f"{r['pairs']:.3g}", MODES[mode], f"{r['load']:.1f}",
+                             f"{r['seconds']:.2f}", f"{r['pairs'] / r['seconds']:.3g}",
+                             f"{base['seconds'] / r['seconds']:.2f}×",
+                             " / ".join(f"{p:.0f}" for p in r["peak_mb"]),
+                             f"{r['moved'] / 1e6:.1f}", r["tiles"],
+                             r["digest"] == base["digest"]])
+                print(rows[-1], flush=True)
+    largest = by_size[sizes[-1]]
+    threads, dask = largest["threads-2"]["seconds"], largest["dask-2"]["seconds"]
+    shard_peaks = [max(by_size[b]["dask-2-shards"]["peak_mb"]) for b in sizes]
+    body = "\n\n".join([
+        "Districts from `environments/make_city.py` (seed 0). Each run is a fresh process; "
+        "the Dask runs start a 2-worker `LocalCluster` (processes, one thread each), warm the "
+        "workers' kernels on a two-candidate matrix, then time the build. Peak MB is the "
+        "process's peak resident memory (threads) or each worker's, reset before the timed "
+        "build (Dask); MB moved is the context broadcast to both workers plus the sparse "
+        "blocks returned (0 blocks with shards). *Same* compares the CSR with the 1-thread "
+        "build bit for bit. The machine is shared: the 1-minute load average before each run "
+        "is in the table, and a loaded machine slows the 2-way runs most.",
+        markdown_table(["district", "candidates", "targets", "pairs", "mode", "load avg",
+                        "wall s", "pairs/s", "speed-up vs 1 thread", "peak MB",
+                        "MB moved", "tiles", "same"], rows),
+        f"At the largest size: 2 threads {largest['threads-1']['seconds'] / threads:.2f}× "
+        f"faster than 1 thread; 2 Dask workers {(dask / threads - 1) * 100:+.0f} % wall time "
+        "over 2 threads. Worker peak memory of the sharded path across the sizes: "
+        + ", ".join(f"{p:.0f} MB" for p in shard_peaks) + ".",
+        "## Extrapolation to 10^5 candidates × 10^7 targets on 100 workers",
+        extrapolation(largest["threads-1"], largest["dask-2"]),
+        "The formula assumes the cost per pair measured here carries over. Two things it "
+        "leaves out: the builder tests every candidate against every position of its tile "
+        "(no spatial culling of far tiles, so c stays per pair, not per pair within range), "
+        "and every worker receives the whole context (all targets), which at 10^7 targets "
+        "is the figure above per worker — splitting targets per tile is not implemented.",
+    ])
+    write_result("scale.md", "Scale benchmark: threads and Dask on the city generator", body,
+                 __file__)
+
+
+if __name__ == "__main__":
+    main()
