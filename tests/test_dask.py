@@ -84,3 +84,12 @@ def test_monte_carlo_on_the_cluster_equals_serial_and_threads(client, study):
         np.testing.assert_array_equal(other.per_camera, serial.per_camera)
         np.testing.assert_array_equal(other.map.counts, serial.map.counts)
     assert 0 < serial.eta < 1
+
+
+def test_randgreedi_on_the_cluster_equals_serial(client, study, serial):
+    problem = Problem.from_visibility(serial, study.requirement)  # FIX, m = 7, k = 2
+    assert problem.sense == "fix"
+    here = solve(problem, "randgreedi", seed=5, parts=2)
+    there = solve(problem, "randgreedi", seed=5, parts=2, client=client)
+    np.testing.assert_array_equal(here.chosen, there.chosen)
+    assert here.objective == there.objective
