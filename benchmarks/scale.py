@@ -1,6 +1,6 @@
 """Scale benchmark: 1 thread vs 2 threads vs 2 Dask workers on the city generator at three sizes.
 
-For ``environments/make_city.py`` districts of 2 × 2, 3 × 3 and 4 × 4 blocks, the visibility
+For ``environments/make_city.py`` districts of 3 × 3, 5 × 5 and 7 × 7 blocks, the visibility
 matrix is built in a fresh Python process per mode: one thread, two threads, a 2-worker Dask
 ``LocalCluster`` (worker processes, one thread each) returning sparse blocks, and the same
 cluster writing shards (each worker holds one tile's block at a time). Reported per run: wall
@@ -11,7 +11,9 @@ load average before each run is recorded: the machine is shared.
 
 The measured cost per pair (CPU seconds of the 1-thread build at the largest size) and the
 per-task overhead are then extrapolated, with the formula shown, to 10^5 candidates × 10^7
-targets on 100 workers. Writes ``results/scale.md``.
+targets on 100 workers. Lazy greedy, plain greedy, stochastic greedy and randgreedi solve the
+largest district; and a dense room10 whose matrix exceeds each worker's memory limit is built
+through shards and solved. Writes ``results/scale.md``.
 
     python benchmarks/scale.py            # three sizes (a few minutes on an idle machine)
     python benchmarks/scale.py --quick    # sizes 1 and 2 only
@@ -34,6 +36,8 @@ from pathlib import Path
 
 from _report import ENVIRONMENTS, markdown_table, write_result
 
+#: Per-worker memory limit of the out-of-core run.
+BIG_LIMIT = "700MB"
 MODES = {"threads-1": "1 thread", "threads-2": "2 threads", "dask-2": "2 Dask workers",
          "dask-2-shards": "2 Dask workers, shards"}
 
@@ -71,6 +75,8 @@ def run_one(study_path: str, mode: str) -> dict:
         out.update(seconds=time.perf_counter() - started, cpu=time.process_time() - cpu,
                    peak_mb=[resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024],
                    moved=0, tiles=vm.stats.chunks, nnz=vm.matrix.nnz, digest=_digest(vm.matrix))
+        if workers == 1:
+            out["solvers"] = _solvers(study.problem(vm))
         return out
     context = BuildContext(env.mesh, cands, targets, "embree", 1e-3, "binary")
     with client_from_options(workers=2) as client, tempfile.TemporaryDirectory() as scratch:
@@ -91,6 +97,74 @@ def run_one(study_path: str, mode: str) -> dict:
         out.update(seconds=seconds, cpu=None, peak_mb=peaks, tiles=vm.stats.chunks,
                    moved=2 * len(pickle.dumps(context)) + vm.stats.bytes_returned,
                    nnz=vm.matrix.nnz, digest=_digest(vm.matrix))
+    return out
+
+
+SOLVER_RUNS = {"lazy greedy": ("greedy", {}), "plain greedy": ("greedy", {"lazy": False}),
+               "stochastic greedy ε = 0.01": ("stochastic-greedy", {"epsilon": 0.01}),
+               "stochastic greedy ε = 0.1": ("stochastic-greedy", {"epsilon": 0.1}),
+               "randgreedi, 2 parts": ("randgreedi", {"parts": 2})}
+
+
+def _solvers(problem) -> dict:
+    from camplan.solvers import solve
+
+    out = {}
+    for label, (solver, options) in SOLVER_RUNS.items():
+        result = solve(problem, solver, seed=0, **options)
+        out[label] = {"objective": result.objective, "seconds": result.seconds,
+                      "evaluations": result.info.get("evaluations")}
+    return out
+
+
+def run_big(spacing: float) -> dict:
+    """Dense room10 at ``spacing`` metres: a matrix larger than each worker's memory limit,
+    built through shards on a 2-worker cluster, then solved by greedy and stochastic greedy."""
+    import numpy as np
+
+    import camplan
+    from camplan.solvers import solve
+    from camplan.study import Study
+    from camplan.visibility import visibility_matrix
+    from camplan.visibility.cluster import client_from_options
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from visibility import dense_room10
+
+    coarse = camplan.load_study(ENVIRONMENTS / "room10.yaml")
+    spec = dense_room10(coarse.spec)
+    sampling = spec.targets.sampling.model_copy(update={"spacing": spacing})
+    spec = spec.model_copy(update={"targets": spec.targets.model_copy(
+        update={"sampling": sampling})})
+    study = Study.from_spec(spec, ENVIRONMENTS, name="room10-big")
+    env, cands, targets = study.environment, study.candidates, study.targets
+    out: dict = {"candidates": len(cands), "targets": len(targets),
+                 "pairs": len(cands) * len(targets), "memory_limit": BIG_LIMIT}
+    with client_from_options(workers=2, memory_limit=BIG_LIMIT) as client, \
+            tempfile.TemporaryDirectory() as scratch:
+        client.wait_for_workers(2)
+        for _ in range(2):
+            visibility_matrix(env, cands.subset(np.arange(2)), targets, progress=False,
+                              client=client)
+        client.run(_reset_peak)
+        started = time.perf_counter()
+        sharded = visibility_matrix(env, cands, targets, progress=False, client=client,
+                                    shard_dir=Path(scratch) / "shards")
+        out["seconds"] = time.perf_counter() - started
+        out["worker_peak_mb"] = sorted(client.run(_peak_mb).values())
+        out["nnz"] = sharded.nnz
+        out["csr_mb"] = (sharded.nnz * 8 + (len(targets) + 1) * 8) / 1e6
+        out["shards"] = len(sharded.manifest["shards"])
+        out["disk_mb"] = sum(f.stat().st_size for f in sharded.directory.iterdir()) / 1e6
+        out["unseen"] = int((sharded.times_seen() == 0).sum())
+        out["client_peak_before_assembly_mb"] = _peak_mb()
+        vm = sharded.to_visibility()
+    problem = study.problem(vm)
+    for solver in ("greedy", "stochastic-greedy"):
+        result = solve(problem, solver, seed=0)
+        out[solver] = {"objective": result.objective, "seconds": result.seconds,
+                       "evaluations": result.info.get("evaluations")}
+    out["client_peak_mb"] = _peak_mb()
     return out
 
 
@@ -147,15 +221,56 @@ def extrapolation(largest: dict, dask: dict) -> str:
     return markdown_table(["quantity", "value"], rows)
 
 
+def _solver_table(runs: dict) -> str:
+    lazy = runs["lazy greedy"]
+    rows = [[label, r["objective"], f"{r['objective'] / lazy['objective']:.4f}",
+             r["evaluations"] if r["evaluations"] is not None else "—",
+             f"{lazy['evaluations'] / r['evaluations']:.2f}" if r["evaluations"] else "—",
+             f"{r['seconds']:.3f}"] for label, r in runs.items()]
+    return ("FIX, k = 1, ten cameras per block, seed 0. Gain evaluations count single-candidate "
+            "gains (randgreedi's are not counted).\n\n"
+            + markdown_table(["solver", "objective", "÷ lazy greedy", "gain evaluations",
+                              "lazy's evaluations ÷ these", "seconds"], rows))
+
+
+def _big_text(big: dict) -> str:
+    rows = [["candidates × targets", f"{big['candidates']:,} × {big['targets']:,}"],
+            ["pairs", f"{big['pairs']:.3g}"], ["load avg before", f"{big['load']:.1f}"],
+            ["nonzeros", f"{big['nnz']:.3g}"],
+            ["CSR size in memory (MB)", f"{big['csr_mb']:.0f}"],
+            ["memory limit per worker", big["memory_limit"]],
+            ["build through shards, 2 workers (s)", f"{big['seconds']:.1f}"],
+            ["pairs/s", f"{big['pairs'] / big['seconds']:.3g}"],
+            ["worker peak MB (build)", " / ".join(f"{p:.0f}" for p in big["worker_peak_mb"])],
+            ["shards / MB on disk", f"{big['shards']} / {big['disk_mb']:.0f}"],
+            ["samples no candidate sees (streamed over the shards)", f"{big['unseen']:,}"],
+            ["client peak MB before / after assembling and solving",
+             f"{big['client_peak_before_assembly_mb']:.0f} / {big['client_peak_mb']:.0f}"]]
+    for solver in ("greedy", "stochastic-greedy"):
+        r = big[solver]
+        rows.append([f"{solver}: objective, evaluations, seconds",
+                     f"{r['objective']}, {r['evaluations']}, {r['seconds']:.1f}"])
+    return ("room10 with the dense benchmark's cameras and a finer target grid (FIX, m = 8, "
+            "k = 2), built as shards by a 2-worker cluster whose workers each have the "
+            "memory limit below; the solvers then run on the assembled CSR in the client.\n\n"
+            + markdown_table(["quantity", "value"], rows))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="sizes 1 and 2 only")
     parser.add_argument("--one", nargs=2, metavar=("STUDY", "MODE"), help=argparse.SUPPRESS)
+    parser.add_argument("--big", type=float, help=argparse.SUPPRESS)
+    parser.add_argument("--big-spacing", type=float, default=0.08,
+                        help="target grid (m) of the out-of-core room10 run (0: skip it)")
     args = parser.parse_args()
     if args.one:
         print(json.dumps(run_one(*args.one)))
         return
-    sizes = (1, 2) if args.quick else (2, 3, 4)
+    if args.big:
+        print(json.dumps(run_big(args.big)))
+        return
+    sizes = (1, 2) if args.quick else (3, 5, 7)
     make_city = _make_city()
     rows, by_size = [], {}
     with tempfile.TemporaryDirectory() as scratch:
@@ -173,6 +288,15 @@ def main() -> None:
                              f"{r['moved'] / 1e6:.1f}", r["tiles"],
                              r["digest"] == base["digest"]])
                 print(rows[-1], flush=True)
+        big = None
+        if args.big_spacing > 0:
+            load = os.getloadavg()[0]
+            completed = subprocess.run([sys.executable, __file__, "--big",
+                                        str(args.big_spacing)], capture_output=True, text=True,
+                                       check=True)
+            big = json.loads(completed.stdout.strip().splitlines()[-1])
+            big["load"] = load
+            print(big, flush=True)
     largest = by_size[sizes[-1]]
     threads, dask = largest["threads-2"]["seconds"], largest["dask-2"]["seconds"]
     shard_peaks = [max(by_size[b]["dask-2-shards"]["peak_mb"]) for b in sizes]
@@ -192,6 +316,10 @@ def main() -> None:
         f"faster than 1 thread; 2 Dask workers {(dask / threads - 1) * 100:+.0f} % wall time "
         "over 2 threads. Worker peak memory of the sharded path across the sizes: "
         + ", ".join(f"{p:.0f} MB" for p in shard_peaks) + ".",
+        "## Solvers on the largest district",
+        _solver_table(largest["threads-1"]["solvers"]),
+        *([] if big is None else ["## A matrix larger than the workers' memory limit",
+                                  _big_text(big)]),
         "## Extrapolation to 10^5 candidates × 10^7 targets on 100 workers",
         extrapolation(largest["threads-1"], largest["dask-2"]),
         "The formula assumes the cost per pair measured here carries over. Two things it "
