@@ -34,6 +34,7 @@ def test_bad_cluster_options_fail_with_one_line(command, options, problem, tmp_p
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow  # waits for the 5 s connection timeout
 def test_an_unreachable_scheduler_is_bad_input():
     result = runner.invoke(app, ["visibility", str(SQUARE), "--scheduler", "tcp://127.0.0.1:9"])
     assert result.exit_code == 2
