@@ -82,11 +82,7 @@ def run_one(study_path: str, mode: str) -> dict:
     with client_from_options(workers=2) as client, tempfile.TemporaryDirectory() as scratch:
         client.wait_for_workers(2)
         shard_dir = Path(scratch) / "shards" if mode.endswith("shards") else None
-        # warm each worker's kernels and Embree scene on a two-candidate matrix (not timed)
-        for _ in range(2):
-            visibility_matrix(env, cands.subset(np.arange(2)), targets, progress=False,
-                              client=client)
-        client.run(_reset_peak)
+        _warm_workers(client, env, cands, targets)
         started = time.perf_counter()
         vm = visibility_matrix(env, cands, targets, progress=False, client=client,
                                shard_dir=shard_dir)
@@ -120,7 +116,6 @@ def _solvers(problem) -> dict:
 def run_big(spacing: float) -> dict:
     """Dense room10 at ``spacing`` metres: a matrix larger than each worker's memory limit,
     built through shards on a 2-worker cluster, then solved by greedy and stochastic greedy."""
-    import numpy as np
 
     import camplan
     from camplan.solvers import solve
@@ -143,10 +138,7 @@ def run_big(spacing: float) -> dict:
     with client_from_options(workers=2, memory_limit=BIG_LIMIT) as client, \
             tempfile.TemporaryDirectory() as scratch:
         client.wait_for_workers(2)
-        for _ in range(2):
-            visibility_matrix(env, cands.subset(np.arange(2)), targets, progress=False,
-                              client=client)
-        client.run(_reset_peak)
+        _warm_workers(client, env, cands, targets)
         started = time.perf_counter()
         sharded = visibility_matrix(env, cands, targets, progress=False, client=client,
                                     shard_dir=Path(scratch) / "shards")
@@ -166,6 +158,19 @@ def run_big(spacing: float) -> dict:
                        "evaluations": result.info.get("evaluations")}
     out["client_peak_mb"] = _peak_mb()
     return out
+
+
+def _warm_workers(client, env, cands, targets) -> None:
+    """Load each worker's kernels and Embree scene on a two-candidate matrix (twice, so the
+    first contact's costs are gone), then reset the workers' peak memory."""
+    import numpy as np
+
+    from camplan.visibility import visibility_matrix
+
+    for _ in range(2):
+        visibility_matrix(env, cands.subset(np.arange(2)), targets, progress=False,
+                          client=client)
+    client.run(_reset_peak)
 
 
 def _reset_peak() -> None:
