@@ -6,11 +6,12 @@ and the pixel threshold ‖l'‖ > T, with ‖l'‖ computed once per orientatio
 a position share it). Nothing of the size of the tile's pairs is allocated beyond the output
 buffers.
 
-The definitions of the conditions live in :mod:`.conditions`; this kernel evaluates the same
-expressions in the same order, but decides a test only when its value clears the threshold by
-a margin far above round-off (:data:`MARGIN`). Pairs it cannot decide are returned as
-*ambiguous* and judged by :mod:`.conditions` itself, so the matrix is identical to the
-vectorised reference bit for bit even where numba's libm and numpy's differ in the last ulp.
+The definitions of the conditions live in :mod:`.conditions`; this kernel evaluates them
+in cheaper but algebraically equal forms (a reciprocal instead of two divisions, the angle test
+as a product instead of a quotient, sqrt instead of hypot), a few ulp from the reference's
+values, and decides a test only when its value clears the threshold by a margin far above
+that (:data:`MARGIN`). Pairs it cannot decide are returned as *undecided* and judged by
+:mod:`.conditions` itself, so the matrix is identical to the vectorised reference bit for bit.
 """
 
 from __future__ import annotations
@@ -60,9 +61,12 @@ def _mod(a, b):
 
 @njit(inline="always", error_model="numpy")
 def _project(ox, oy, oz, f, r, u, fx, fy):
+    """Image x, y (px) and depth (m) of offset o = X − C; one reciprocal instead of two
+    divisions (a few ulp from the reference's values, far inside MARGIN)."""
     depth = ox * f[0] + oy * f[1] + oz * f[2]
-    x = fx * (ox * r[0] + oy * r[1] + oz * r[2]) / depth
-    y = fy * (ox * u[0] + oy * u[1] + oz * u[2]) / depth
+    inverse = 1.0 / depth
+    x = fx * (ox * r[0] + oy * r[1] + oz * r[2]) * inverse
+    y = fy * (ox * u[0] + oy * u[1] + oz * u[2]) * inverse
     return x, y, depth
 
 
@@ -88,20 +92,20 @@ def _position_state(cx, cy, cz, px, py, pz, f, r, u, fx, fy, half_w, half_h, d_m
 
 @njit(inline="always", error_model="numpy")
 def _length_state(sx, sy, sz, theta_cos, theta_sin, half_width, cx, cy, cz, f, r, u, fx, fy,
-                  min_pixels):
-    """‖l'‖ > T for the target segment at S with pose (cos θ, sin θ) (tri-state)."""
+                  min_pixels, reach):
+    """‖l'‖ > T for the target segment at S with pose (cos θ, sin θ) (tri-state); ``reach``
+    bounds both end points' distance from C (|C − S| + w)."""
     ax, ay = half_width * theta_sin, half_width * -theta_cos
     o1x, o1y, o1z = (sx + ax) - cx, (sy + ay) - cy, sz - cz
     o2x, o2y, o2z = (sx - ax) - cx, (sy - ay) - cy, sz - cz
     x1, y1, d1 = _project(o1x, o1y, o1z, f, r, u, fx, fy)
     x2, y2, d2 = _project(o2x, o2y, o2z, f, r, u, fx, fy)
-    n1 = math.sqrt(o1x * o1x + o1y * o1y + o1z * o1z)
-    n2 = math.sqrt(o2x * o2x + o2y * o2y + o2z * o2z)
-    state = _both(_at_least(d1, 0.0, n1), _at_least(d2, 0.0, n2))
+    state = _both(_at_least(d1, 0.0, reach), _at_least(d2, 0.0, reach))
     if state != _PASS:
         return state
-    length = math.hypot(x1 - x2, y1 - y2)
-    spread = length + (fx + fy) * (n1 / d1 + n2 / d2) + min_pixels
+    dx, dy = x1 - x2, y1 - y2
+    length = math.sqrt(dx * dx + dy * dy)  # hypot's care for overflow is not needed here
+    spread = length + (fx + fy) * (reach / d1 + reach / d2) + min_pixels
     gap = length - min_pixels  # strict: > T
     if gap > MARGIN * spread:
         return _PASS
@@ -153,11 +157,13 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                 tx, ty, tz = cx - sx, cy - sy, cz - sz
                 if sx != last_x or sy != last_y or sz != last_z:
                     distance = math.sqrt(tx * tx + ty * ty + tz * tz)
-                    sight = math.atan2(ty, tx)
+                    if mutual:
+                        sight = math.atan2(ty, tx)
                     last_x, last_y, last_z = sx, sy, sz
                     last_cos = np.nan
-                state = _at_least((theta_cos[j] * tx + theta_sin[j] * ty) / distance,
-                                  cos_limit, 1.0)
+                # |α| ≤ Θ/2 as cos α · |t| ≥ cos_limit · |t| (no division per sample)
+                state = _at_least(theta_cos[j] * tx + theta_sin[j] * ty, cos_limit * distance,
+                                  distance)
                 if state == _FAIL:
                     continue
                 if mutual and not math.isnan(beta_start[j]):
@@ -171,7 +177,7 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                 if theta_cos[j] != last_cos or theta_sin[j] != last_sin:
                     last_length = _length_state(sx, sy, sz, theta_cos[j], theta_sin[j],
                                                 half_width, cx, cy, cz, f, r, u, fx[c], fy[c],
-                                                min_pixels)
+                                                min_pixels, distance + half_width)
                     last_cos, last_sin = theta_cos[j], theta_sin[j]
                 state = _both(state, last_length)
                 if state == _FAIL:
@@ -190,3 +196,17 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                 sample_seg[n_sample] = n_seg - 1
                 n_sample += 1
     return n_seg, n_sample, n_unsure
+
+
+@njit(nogil=True, cache=True)
+def visible_pairs(sample, sample_seg, seg_cam, blocked, rows, cols):
+    """Write (target sample, candidate) of every survivor whose segment is not ``blocked``
+    into ``rows``/``cols``; return how many."""
+    n = 0
+    for e in range(sample.size):
+        segment = sample_seg[e]
+        if not blocked[segment]:
+            rows[n] = sample[e]
+            cols[n] = seg_cam[segment]
+            n += 1
+    return n

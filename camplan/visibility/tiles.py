@@ -24,7 +24,7 @@ from camplan.cameras.model import pixel_density, projected_length_with_axes
 from camplan.targets import TargetSamples
 from camplan.visibility.backends import OcclusionBackend, make_backend
 from camplan.visibility.conditions import CameraArrays, orientation_stage, position_stage
-from camplan.visibility.kernels import cheap_tests_tile
+from camplan.visibility.kernels import cheap_tests_tile, visible_pairs
 
 #: Candidate × target-sample pairs per tile by default: about 0.1 s of cheap tests on one core,
 #: so a stop request is honoured within a fraction of a second.
@@ -156,17 +156,17 @@ def run_tile(context: BuildContext, tile: Tile) -> TileResult:
         sample_seg, unsure_cam, unsure_sample)
     seg_cam, seg_pos = seg_cam[:n_seg], seg_pos[:n_seg]
     sample, sample_seg = sample[:n_sample], sample_seg[:n_sample]
-    sample_cam = seg_cam[sample_seg]
     if n_unsure:
-        seg_cam, seg_pos, sample, sample_seg, sample_cam = _add_unsure(
-            context, seg_cam, seg_pos, sample, sample_seg, sample_cam,
+        seg_cam, seg_pos, sample, sample_seg = _add_unsure(
+            context, seg_cam, seg_pos, sample, sample_seg,
             unsure_cam[:n_unsure].astype(np.int64), unsure_sample[:n_unsure].astype(np.int64))
     started, cpu_started = time.perf_counter(), time.thread_time()
     blocked = context.occlusion().blocked(cams.position[seg_cam], context.centres[seg_pos])
     occlusion_seconds = time.perf_counter() - started
     occlusion_cpu = time.thread_time() - cpu_started
-    seen = ~blocked[sample_seg]
-    rows, cols = sample[seen], sample_cam[seen]
+    rows, cols = np.empty(sample.size, np.int32), np.empty(sample.size, np.int32)
+    n_visible = visible_pairs(sample, sample_seg, seg_cam, blocked, rows, cols)
+    rows, cols = rows[:n_visible], cols[:n_visible]
     if n_unsure:  # restore the kernel's order: by candidate, then by target sample
         order = np.lexsort((rows, cols))
         rows, cols = rows[order], cols[order]
@@ -181,7 +181,7 @@ def run_tile(context: BuildContext, tile: Tile) -> TileResult:
                       int(seg_cam.size), occlusion_seconds, int(n_unsure), occlusion_cpu)
 
 
-def _add_unsure(context: BuildContext, seg_cam, seg_pos, sample, sample_seg, sample_cam,
+def _add_unsure(context: BuildContext, seg_cam, seg_pos, sample, sample_seg,
                 cam_u: np.ndarray, tgt_u: np.ndarray):
     """Append the undecided pairs the reference accepts, with a segment for each new
     (candidate, position)."""
@@ -195,17 +195,19 @@ def _add_unsure(context: BuildContext, seg_cam, seg_pos, sample, sample_seg, sam
     seg_u = order[np.searchsorted(keys[order], wanted)]
     return ((keys // n_positions).astype(np.int32), (keys % n_positions).astype(np.int32),
             np.concatenate([sample, tgt_u.astype(np.int32)]),
-            np.concatenate([sample_seg, seg_u.astype(np.int32)]),
-            np.concatenate([sample_cam, cam_u.astype(np.int32)]))
+            np.concatenate([sample_seg, seg_u.astype(np.int32)]))
 
 
 @njit(nogil=True, cache=True)
 def _scatter_columns(rows, cols, data, cursor, indices, values):
-    """Place a column-major block into CSR arrays; ``cursor`` (M,) is each row's next slot."""
+    """Place a column-major block into CSR arrays; ``cursor`` (M,) is each row's next slot.
+    An empty ``data`` leaves ``values`` alone (binary blocks: already 1)."""
+    with_values = data.size > 0
     for e in range(rows.size):
         slot = cursor[rows[e]]
         indices[slot] = cols[e]
-        values[slot] = data[e] if data.size else 1.0
+        if with_values:
+            values[slot] = data[e]
         cursor[rows[e]] = slot + 1
 
 
@@ -224,7 +226,8 @@ def assemble(results: list[TileResult], shape: tuple[int, int]) -> sp.csr_matrix
     index = np.int32 if max(m, n, nnz) < 2**31 - 1 else np.int64
     indptr = np.zeros(m + 1, dtype=index)
     np.cumsum(counts, out=indptr[1:])
-    indices, values = np.empty(nnz, dtype=index), np.empty(nnz, dtype=np.float32)
+    indices = np.empty(nnz, dtype=index)
+    values = np.ones(nnz, dtype=np.float32)  # binary blocks keep these
     cursor = indptr[:-1].astype(np.int64)
     empty = np.zeros(0, np.float32)
     for r in results:
