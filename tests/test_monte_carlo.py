@@ -160,3 +160,23 @@ def test_wilson_interval():
     assert low < 0.5 < high and high - low == pytest.approx(0.192, abs=0.002)
     assert wilson_interval(0, 10)[0] == 0.0
     assert wilson_interval(10, 10)[1] == pytest.approx(1.0)
+
+
+def test_batches_have_their_own_reproducible_streams():
+    from camplan.evaluation.monte_carlo import batch_rng
+
+    assert batch_rng(3, 0).random() == np.random.default_rng(3).random()
+    first = [batch_rng(3, b).random(4).tolist() for b in range(4)]
+    assert first == [batch_rng(3, b).random(4).tolist() for b in range(4)]
+    assert len({tuple(row) for row in first}) == 4  # independent streams
+    children = np.random.SeedSequence(3).spawn(3)
+    for b, child in enumerate(children, start=1):
+        assert batch_rng(3, b).random() == np.random.default_rng(child).random()
+
+
+def test_eta_does_not_depend_on_threads(room10):
+    chosen = _placement(len(room10.candidates), 8, seed=1)
+    one = monte_carlo(room10, chosen, samples=9_000, seed=4, batch_size=2_000, workers=1)
+    two = monte_carlo(room10, chosen, samples=9_000, seed=4, batch_size=2_000, workers=2)
+    assert one.eta == two.eta
+    np.testing.assert_array_equal(one.per_camera, two.per_camera)
