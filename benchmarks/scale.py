@@ -37,7 +37,9 @@ from pathlib import Path
 from _report import ENVIRONMENTS, markdown_table, write_result
 
 #: Per-worker memory limit of the out-of-core run.
-BIG_LIMIT = "700MB"
+BIG_LIMIT = "500MB"
+#: Pairs per tile of the out-of-core run (small tiles keep each worker's peak low).
+BIG_TILE_PAIRS = 1 << 21
 MODES = {"threads-1": "1 thread", "threads-2": "2 threads", "dask-2": "2 Dask workers",
          "dask-2-shards": "2 Dask workers, shards"}
 
@@ -141,7 +143,8 @@ def run_big(spacing: float) -> dict:
         _warm_workers(client, env, cands, targets)
         started = time.perf_counter()
         sharded = visibility_matrix(env, cands, targets, progress=False, client=client,
-                                    shard_dir=Path(scratch) / "shards")
+                                    shard_dir=Path(scratch) / "shards",
+                                    tile_pairs=BIG_TILE_PAIRS)
         out["seconds"] = time.perf_counter() - started
         out["worker_peak_mb"] = sorted(client.run(_peak_mb).values())
         out["nnz"] = sharded.nnz
@@ -266,7 +269,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="sizes 1 and 2 only")
     parser.add_argument("--one", nargs=2, metavar=("STUDY", "MODE"), help=argparse.SUPPRESS)
     parser.add_argument("--big", type=float, help=argparse.SUPPRESS)
-    parser.add_argument("--big-spacing", type=float, default=0.08,
+    parser.add_argument("--big-spacing", type=float, default=0.09,
                         help="target grid (m) of the out-of-core room10 run (0: skip it)")
     args = parser.parse_args()
     if args.one:
