@@ -23,6 +23,8 @@ from numba import njit
 
 #: Relative margin (dimensionless) below which a kernel comparison is left to the reference.
 MARGIN = 1e-9
+#: Consecutive target positions sharing one bounding box for the depth-of-field cull.
+BOX = 32
 
 _FAIL, _PASS, _UNSURE = 0, 1, 2
 
@@ -114,19 +116,38 @@ def _length_state(sx, sy, sz, theta_cos, theta_sin, half_width, cx, cy, cz, f, r
     return _UNSURE
 
 
+@njit(inline="always", error_model="numpy")
+def _beyond(cx, cy, cz, lo, hi, d_max):
+    """Every point of the box [lo, hi] lies certainly farther than d_max from C."""
+    dx = max(lo[0] - cx, 0.0, cx - hi[0])
+    dy = max(lo[1] - cy, 0.0, cy - hi[1])
+    dz = max(lo[2] - cz, 0.0, cz - hi[2])
+    return math.sqrt(dx * dx + dy * dy + dz * dz) > d_max * (1.0 + 4.0 * MARGIN)
+
+
+def position_boxes(centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi), each (⌈P / BOX⌉, 3): bounding boxes of consecutive runs of BOX centres."""
+    if not len(centres):
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    starts = np.arange(0, len(centres), BOX)
+    return (np.minimum.reduceat(centres, starts, axis=0),
+            np.maximum.reduceat(centres, starts, axis=0))
+
+
 @njit(nogil=True, cache=True, error_model="numpy")
 def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, right, up, fx, fy,
                      half_w, half_h, d_min, d_max, centres, offsets, sample_position, theta_cos,
                      theta_sin, view_start, beta_start, cos_limit, occluder_width, mutual,
-                     half_width, min_pixels, seg_cam, seg_pos, sample, sample_seg,
-                     unsure_cam, unsure_sample):
+                     half_width, min_pixels, box_lo, box_hi, seg_cam, seg_pos, sample,
+                     sample_seg, unsure_cam, unsure_sample):
     """The cheap tests for candidates [cam_lo, cam_hi) × positions [pos_lo, pos_hi).
 
     Writes survivors into the preallocated outputs and returns their counts
     ``(segments, survivors, unsure)``: ``seg_cam``/``seg_pos`` one (candidate, position) per
     segment to cast; ``sample``/``sample_seg`` each surviving target sample and its segment;
     ``unsure_cam``/``unsure_sample`` pairs for the reference to judge. ``view_start`` is
-    θ − Θ/2 per sample, ``cos_limit`` cos(Θ/2) − 1e-12, ``beta_start`` NaN for no occluder.
+    θ − Θ/2 per sample, ``cos_limit`` cos(Θ/2) − 1e-12, ``beta_start`` NaN for no occluder;
+    ``box_lo``/``box_hi`` from :func:`position_boxes` skip runs of positions all beyond d_max.
     Capacities: segments ≥ tile positions, survivors and unsure ≥ tile samples × candidates.
     """
     two_pi = 2.0 * np.pi
@@ -136,7 +157,15 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
     for c in range(cam_lo, cam_hi):
         cx, cy, cz = cam_position[c, 0], cam_position[c, 1], cam_position[c, 2]
         f, r, u = forward[c], right[c], up[c]
+        far_until = -1
         for p in range(pos_lo, pos_hi):
+            if p < far_until:
+                continue
+            if (p % BOX == 0 or p == pos_lo) and math.isfinite(d_max[c]):
+                box = p // BOX
+                if _beyond(cx, cy, cz, box_lo[box], box_hi[box], d_max[c]):
+                    far_until = (box + 1) * BOX
+                    continue
             state = _position_state(cx, cy, cz, centres[p, 0], centres[p, 1], centres[p, 2],
                                     f, r, u, fx[c], fy[c], half_w[c], half_h[c], d_min[c],
                                     d_max[c])

@@ -24,7 +24,7 @@ from camplan.cameras.model import pixel_density, projected_length_with_axes
 from camplan.targets import TargetSamples
 from camplan.visibility.backends import OcclusionBackend, make_backend
 from camplan.visibility.conditions import CameraArrays, orientation_stage, position_stage
-from camplan.visibility.kernels import cheap_tests_tile, visible_pairs
+from camplan.visibility.kernels import cheap_tests_tile, position_boxes, visible_pairs
 
 #: Candidate × target-sample pairs per tile by default: about 0.1 s of cheap tests on one core,
 #: so a stop request is honoured within a fraction of a second.
@@ -85,6 +85,7 @@ class BuildContext:
         self.theta_cos, self.theta_sin = np.cos(targets.theta), np.sin(targets.theta)
         self.view_start = targets.theta - targets.angle_of_view / 2
         self.cos_limit = float(np.cos(targets.angle_of_view / 2) - 1e-12)
+        self.box_lo, self.box_hi = position_boxes(self.centres)
         digest = hashlib.sha256()
         for array in (mesh.vertices, mesh.faces):
             digest.update(np.ascontiguousarray(array).tobytes())
@@ -152,8 +153,8 @@ def run_tile(context: BuildContext, tile: Tile) -> TileResult:
         np.asarray(cams.d_max, float), context.centres, context.offsets, targets.position,
         context.theta_cos, context.theta_sin, context.view_start, targets.beta_start,
         context.cos_limit, float(targets.occluder_width), bool(targets.mutual_occlusion),
-        float(targets.half_width), float(targets.min_pixels), seg_cam, seg_pos, sample,
-        sample_seg, unsure_cam, unsure_sample)
+        float(targets.half_width), float(targets.min_pixels), context.box_lo, context.box_hi,
+        seg_cam, seg_pos, sample, sample_seg, unsure_cam, unsure_sample)
     seg_cam, seg_pos = seg_cam[:n_seg], seg_pos[:n_seg]
     sample, sample_seg = sample[:n_sample], sample_seg[:n_sample]
     if n_unsure:
