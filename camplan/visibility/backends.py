@@ -123,9 +123,9 @@ def available_backends() -> list[str]:
             if importlib.util.find_spec(module) is not None]
 
 
-def make_backend(name: str, mesh: trimesh.Trimesh,
-                 tolerance: float = DEFAULT_TOLERANCE) -> OcclusionBackend:
-    """Build backend ``name`` ("embree", "fcl" or "auto": embree when importable, else fcl)."""
+def backend_name(name: str) -> str:
+    """The backend ``name`` stands for ("auto": embree when importable, else fcl), checked to
+    exist and to be installed here."""
     usable = available_backends()
     if name == "auto":
         if not usable:
@@ -137,4 +137,10 @@ def make_backend(name: str, mesh: trimesh.Trimesh,
     if name not in usable:
         raise RuntimeError(f"occlusion backend {name!r} needs the package "
                            f"{_BACKENDS[name][1]!r}, which is not installed")
-    return _BACKENDS[name][0](mesh, tolerance)
+    return name
+
+
+def make_backend(name: str, mesh: trimesh.Trimesh,
+                 tolerance: float = DEFAULT_TOLERANCE) -> OcclusionBackend:
+    """Build backend ``name`` ("embree", "fcl" or "auto", see :func:`backend_name`)."""
+    return _BACKENDS[backend_name(name)][0](mesh, tolerance)

@@ -19,7 +19,7 @@ from camplan.cameras import CandidateTable
 from camplan.environment import Environment
 from camplan.progress import progress_bar
 from camplan.targets import TargetSamples
-from camplan.visibility.backends import DEFAULT_TOLERANCE, available_backends
+from camplan.visibility.backends import DEFAULT_TOLERANCE, backend_name
 from camplan.visibility.matrix import BuildStats, VisibilityMatrix
 from camplan.visibility.shards import ShardedMatrix, write_manifest, write_tile
 from camplan.visibility.tiles import (
@@ -71,16 +71,6 @@ def _threaded(run: Callable[[Tile], TileResult], tiles: list[Tile],
                 future.cancel()
 
 
-def _resolve_backend(backend: str) -> str:
-    """Name the backend here, so every worker builds the same one."""
-    if backend != "auto":
-        return backend
-    usable = available_backends()
-    if not usable:
-        raise RuntimeError("no occlusion backend: install embreex or python-fcl")
-    return usable[0]
-
-
 def visibility_matrix(
     environment: Environment,
     candidates: CandidateTable,
@@ -123,10 +113,8 @@ def visibility_matrix(
     if values not in ("binary", "density"):
         raise ValueError(f"values must be 'binary' or 'density', not {values!r}")
     started = time.perf_counter()
-    context = BuildContext(environment.mesh, candidates, targets, _resolve_backend(backend),
+    context = BuildContext(environment.mesh, candidates, targets, backend_name(backend),
                            tolerance, values)
-    if client is None:
-        context.occlusion()  # fail early on a missing backend, before any tile runs
     n, m = len(candidates), len(targets)
     workers = default_workers() if workers is None else max(1, int(workers))
     if client is not None:
