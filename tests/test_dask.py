@@ -93,3 +93,19 @@ def test_randgreedi_on_the_cluster_equals_serial(client, study, serial):
     there = solve(problem, "randgreedi", seed=5, parts=2, client=client)
     np.testing.assert_array_equal(here.chosen, there.chosen)
     assert here.objective == there.objective
+
+
+def test_cli_on_an_existing_scheduler(client, serial, tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from camplan.cli import app
+
+    saved = tmp_path / "m.npz"
+    result = CliRunner().invoke(app, ["visibility", str(ROOT / "environments" / "lab.yaml"),
+                                      "--scheduler", client.scheduler.address, "--json",
+                                      "--save", str(saved)])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["workers"] == 2
+    assert_same(camplan.VisibilityMatrix.load(saved).matrix, serial.matrix)
