@@ -107,13 +107,9 @@ def _length_state(sx, sy, sz, theta_cos, theta_sin, half_width, cx, cy, cz, f, r
         return state
     dx, dy = x1 - x2, y1 - y2
     length = math.sqrt(dx * dx + dy * dy)  # hypot's care for overflow is not needed here
-    spread = length + (fx + fy) * (reach / d1 + reach / d2) + min_pixels
-    gap = length - min_pixels  # strict: > T
-    if gap > MARGIN * spread:
-        return _PASS
-    if gap < -MARGIN * spread:
-        return _FAIL
-    return _UNSURE
+    # the reference's test is strict (> T); equality lies inside the undecided band anyway
+    return _at_least(length, min_pixels,
+                     length + (fx + fy) * (reach / d1 + reach / d2) + min_pixels)
 
 
 @njit(inline="always", error_model="numpy")
