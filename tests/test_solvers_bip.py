@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from solver_instances import brute_force, hard_instance, instance
+from solver_instances import brute_force, instance
 
 from camplan import solvers
 from camplan.problems import Problem, Tracking, UnreachableSamplesError, formulate
@@ -67,12 +67,12 @@ def test_unreachable_samples_stop_min_before_solving(solver):
 
 
 @pytest.mark.parametrize("solver", EXACT)
-def test_warm_start_is_used(solver):
+def test_warm_start_is_used(solver, hard_problem):
     problem = instance("fix-k2-groups")
     best = brute_force(problem)
     result = solvers.solve(problem, solver=solver, warm_start=best.placement)
     assert result.objective == pytest.approx(best.value)
-    hard = hard_instance()
+    hard = hard_problem
     greedy = solvers.solve(hard, solver=solver, warm_start="greedy", time_limit=0.4)
     # "greedy" is the greedy solver, the same algorithm as swap's start="greedy".
     assert greedy.objective >= solvers.solve(hard, "greedy").objective - 1e-9
@@ -230,3 +230,15 @@ def test_highs_prints_nothing_on_stdout():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True, timeout=120)
     assert done.stdout == ""
+
+
+def test_lp_rounding_bridges_connectivity_on_min():
+    # A path 0 - 1 - ... - 5 where only the two ends see anything: the rounding must add the
+    # blind cameras between them (it used to stop with status "error" and no placement).
+    adjacency = sp.csr_matrix(np.diag(np.ones(5), 1))
+    matrix = np.zeros((2, 6))
+    matrix[0, 0] = matrix[1, 5] = 1
+    problem = Problem.from_coverage(matrix, "min", connectivity=adjacency)
+    result = solvers.solve(problem, "lp")
+    assert result.status in ("feasible", "optimal"), result.message
+    np.testing.assert_array_equal(result.chosen, np.arange(6))

@@ -92,7 +92,10 @@ class PackingArrays(NamedTuple):
 
 
 class ScoringArrays(NamedTuple):
-    """`Scoring` for the kernels."""
+    """What a search maximizes, for the kernels: ``row_value`` (M,) r_j; ``reward`` 1 (FIX) or
+    0 (MIN); ``camera_term`` (N,) σ or cost per chosen camera; ``shortfall_weight`` λ ≥ 0 per
+    unit of R − W; ``requirement`` R; ``feasible_from`` W at which a placement counts as
+    meeting the requirement (R minus a tolerance; −inf for FIX)."""
 
     row_value: np.ndarray
     reward: float
@@ -103,7 +106,11 @@ class ScoringArrays(NamedTuple):
 
 
 class StateArrays(NamedTuple):
-    """`State` for the kernels (the same arrays, updated in place)."""
+    """A search state for the kernels: ``chosen`` (N,) bool; ``slots`` (N,) int32: the
+    removable (not forced-in) chosen candidates in ``slots[:sizes[0]]``; ``slot_of`` (N,)
+    int32 position in ``slots`` or −1; ``counts`` (M,) coverage counts; ``occupancy`` (G,)
+    int32 cameras per group; ``sizes`` int64 [removable, chosen]; ``sums`` float64 [W, cost
+    sum, camera-term sum]."""
 
     chosen: np.ndarray
     slots: np.ndarray
@@ -117,28 +124,17 @@ class StateArrays(NamedTuple):
 # ---------------------------------------------------------------------------- the model
 
 
-@dataclass(frozen=True)
-class Scoring:
-    """What a search maximizes; see the module docstring.
+class Scoring(ScoringArrays):
+    """What a search maximizes (the fields of `ScoringArrays`); see the module docstring."""
 
-    ``row_value``: (M,) r_j; ``reward``: 1 (FIX) or 0 (MIN); ``camera_term``: (N,) σ or cost
-    per chosen camera; ``shortfall_weight``: λ ≥ 0 per unit of R − W; ``requirement``: R;
-    ``feasible_from``: W at which a placement counts as meeting the requirement (R minus a
-    tolerance; −inf for FIX).
-    """
-
-    row_value: np.ndarray
-    reward: float
-    camera_term: np.ndarray
-    shortfall_weight: float
-    requirement: float
-    feasible_from: float
+    __slots__ = ()
 
     def score(self, covered: float, term_sum: float) -> float:
         """The score of a placement with covered value W and camera-term sum (`_counts.score`)."""
         return float(score(covered, term_sum, self.as_tuple()))
 
     def as_tuple(self) -> ScoringArrays:
+        """The plain named tuple the kernels are compiled for (floats made floats)."""
         return ScoringArrays(self.row_value, float(self.reward), self.camera_term,
                              float(self.shortfall_weight), float(self.requirement),
                              float(self.feasible_from))
@@ -326,23 +322,11 @@ def default_shortfall_weight(model: CoverageModel, row_value: np.ndarray) -> flo
 # ---------------------------------------------------------------------------- search state
 
 
-@dataclass
-class State:
-    """A placement with its incremental bookkeeping, shared by swap, metropolis and annealing.
+class State(StateArrays):
+    """A placement with its incremental bookkeeping, shared by swap, metropolis and annealing
+    (the arrays of `StateArrays`, updated in place by the kernels)."""
 
-    ``chosen`` (N,) bool; ``slots`` (N,) int32: the removable (not forced-in) chosen
-    candidates in ``slots[:sizes[0]]``; ``slot_of`` (N,) int32 position in ``slots`` or −1;
-    ``counts`` (M,) coverage counts; ``occupancy`` (G,) int32 cameras per group; ``sizes`` int64
-    [removable, chosen]; ``sums`` float64 [W, cost sum, camera-term sum].
-    """
-
-    chosen: np.ndarray
-    slots: np.ndarray
-    slot_of: np.ndarray
-    counts: np.ndarray
-    occupancy: np.ndarray
-    sizes: np.ndarray
-    sums: np.ndarray
+    __slots__ = ()
 
     @classmethod
     def of(cls, model: CoverageModel, scoring: Scoring, placement: np.ndarray) -> State:
@@ -369,8 +353,8 @@ class State:
                    np.array([removable.size, indices.size], np.int64), sums)
 
     def as_tuple(self) -> StateArrays:
-        return StateArrays(self.chosen, self.slots, self.slot_of, self.counts, self.occupancy,
-                           self.sizes, self.sums)
+        """The same arrays as the plain named tuple the kernels are compiled for."""
+        return StateArrays(*self)
 
     def placement(self) -> np.ndarray:
         return np.flatnonzero(self.chosen)
