@@ -92,8 +92,9 @@ def run_one(study_path: str, mode: str) -> dict:
         peaks = sorted(client.run(_peak_mb).values())
         if shard_dir is not None:
             vm = vm.to_visibility()
+        context_bytes = len(pickle.dumps(context))
         out.update(seconds=seconds, cpu=None, peak_mb=peaks, tiles=vm.stats.chunks,
-                   moved=2 * len(pickle.dumps(context)) + vm.stats.bytes_returned,
+                   context_bytes=context_bytes, moved=2 * context_bytes + vm.stats.bytes_returned,
                    nnz=vm.matrix.nnz, digest=_digest(vm.matrix))
     return out
 
@@ -212,11 +213,13 @@ def extrapolation(largest: dict, dask: dict) -> str:
     compute = pairs * per_pair / workers
     scheduling = tasks * 1e-3  # Dask's documented ~1 ms of scheduler time per task
     bytes_out = density * pairs * 8
-    context_bytes = m * 120 + n * 130
+    per_target = dask["context_bytes"] / dask["targets"]  # mesh and candidates included
+    context_bytes = m * per_target
     rows = [["pairs N·M", f"{pairs:.3g}"],
             ["c: CPU seconds per pair (1 thread, largest city)", f"{per_pair:.3g}"],
             ["tile size (pairs) = max(2^23, N·M / 10^5)", f"{tile_pairs:.3g}"],
             ["tasks", f"{tasks:.3g}"],
+            ["compute per tile = tile size × c (s)", f"{tile_pairs * per_pair:.3g}"],
             ["compute N·M·c / W (s)", f"{compute:.4g}"],
             ["scheduler: tasks × 1 ms (s)", f"{scheduling:.4g}"],
             ["measured extra Dask time per tile here (s)", f"{overhead:.3g}"],
@@ -224,8 +227,8 @@ def extrapolation(largest: dict, dask: dict) -> str:
              f"{max(compute, scheduling) + tasks / workers * overhead:.4g}"],
             ["nonzeros at the measured density", f"{density * pairs:.3g}"],
             ["blocks returned or sharded (8 B per binary nonzero)", f"{bytes_out / 1e9:.3g} GB"],
-            ["context per worker (≈120 B per target, 130 B per candidate)",
-             f"{context_bytes / 1e9:.3g} GB"]]
+            [f"context per worker (measured {per_target:.0f} B per target, mesh and "
+             "candidates included)", f"{context_bytes / 1e9:.3g} GB"]]
     return markdown_table(["quantity", "value"], rows)
 
 
