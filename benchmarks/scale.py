@@ -206,7 +206,7 @@ def extrapolation(largest: dict, dask: dict) -> str:
     n, m, workers = 1e5, 1e7, 100
     pairs = n * m
     per_pair = largest["cpu"] / largest["pairs"]
-    tile_pairs = max(1 << 23, pairs / 1e5)
+    tile_pairs = max(1 << 23, pairs / 1e5, 0.1 / per_pair)  # ≥ 100 ms, ≤ 1e5 tasks
     tasks = pairs / tile_pairs
     overhead = max(dask["seconds"] - largest["seconds"] / 2, 0.0) / max(dask["tiles"], 1)
     density = largest["nnz"] / largest["pairs"]
@@ -217,7 +217,7 @@ def extrapolation(largest: dict, dask: dict) -> str:
     context_bytes = m * per_target
     rows = [["pairs N·M", f"{pairs:.3g}"],
             ["c: CPU seconds per pair (1 thread, largest city)", f"{per_pair:.3g}"],
-            ["tile size (pairs) = max(2^23, N·M / 10^5)", f"{tile_pairs:.3g}"],
+            ["tile size (pairs) = max(2^23, N·M / 10^5, 0.1 s / c)", f"{tile_pairs:.3g}"],
             ["tasks", f"{tasks:.3g}"],
             ["compute per tile = tile size × c (s)", f"{tile_pairs * per_pair:.3g}"],
             ["compute N·M·c / W (s)", f"{compute:.4g}"],
