@@ -1,6 +1,6 @@
 """Scale benchmark: 1 thread vs 2 threads vs 2 Dask workers on the city generator at three sizes.
 
-For ``environments/make_city.py`` districts of 3 × 3, 5 × 5 and 7 × 7 blocks, the visibility
+For ``environments/make_city.py`` districts of 3 × 3, 6 × 6 and 10 × 10 blocks, the visibility
 matrix is built in a fresh Python process per mode: one thread, two threads, a 2-worker Dask
 ``LocalCluster`` (worker processes, one thread each) returning sparse blocks, and the same
 cluster writing shards (each worker holds one tile's block at a time). Reported per run: wall
@@ -281,7 +281,7 @@ def main() -> None:
     if args.big:
         print(json.dumps(run_big(args.big)))
         return
-    sizes = (1, 2) if args.quick else (3, 5, 7)
+    sizes = (1, 2) if args.quick else (3, 6, 10)
     make_city = _make_city()
     rows, by_size = [], {}
     with tempfile.TemporaryDirectory() as scratch:
@@ -333,11 +333,14 @@ def main() -> None:
                                   _big_text(big)]),
         "## Extrapolation to 10^5 candidates × 10^7 targets on 100 workers",
         extrapolation(largest["threads-1"], largest["dask-2"]),
-        "The formula assumes the cost per pair measured here carries over. Two things it "
-        "leaves out: the builder tests every candidate against every position of its tile "
-        "(no spatial culling of far tiles, so c stays per pair, not per pair within range), "
-        "and every worker receives the whole context (all targets), which at 10^7 targets "
-        "is the figure above per worker — splitting targets per tile is not implemented.",
+        "The formula assumes the cost per pair measured here carries over. The kernel skips "
+        "runs of 32 target positions whose bounding box lies beyond a candidate's depth of "
+        "field, so c already includes that culling at the largest district measured; a larger "
+        "district has a larger share of far pairs (lower c, lower density), which makes the "
+        "compute and nonzero figures upper estimates. Left out: every worker receives the "
+        "whole context (all targets), which at 10^7 targets is the figure above per worker — "
+        "splitting targets per tile is not implemented; and the client assembles the CSR "
+        "(O(nnz)) unless the shards are used.",
     ])
     write_result("scale.md", "Scale benchmark: threads and Dask on the city generator", body,
                  __file__)
