@@ -128,11 +128,12 @@ def load(study_path: Path, max_pairs: float = DEFAULT_MAX_PAIRS,
                      stage="the loading of the study")
 
 
-def build_matrix(study, backend: str = "auto"):
-    """The study's visibility matrix (Ctrl-C stops it within a fraction of a second)."""
+def build_matrix(study, backend: str = "auto", client=None):
+    """The study's visibility matrix (Ctrl-C stops it within a fraction of a second), on a
+    Dask ``client`` when given."""
     if study.size is not None:
         progress_line(f"building the visibility matrix: {study.size.describe()}")
-    return run_stage(lambda: study.visibility(backend=backend, progress=False),
+    return run_stage(lambda: study.visibility(backend=backend, progress=False, client=client),
                      stage="the matrix build")
 
 
@@ -264,14 +265,14 @@ def run_solver(problem, solver: str, time_limit: float | None, seed: int, bound:
         fail(f"--solver: {solver}: {error}")
 
 
-def estimate_eta(study, placement, samples: int, seed: int, k: int | None):
-    """Monte-Carlo η in a stage Ctrl-C can stop."""
+def estimate_eta(study, placement, samples: int, seed: int, k: int | None, client=None):
+    """Monte-Carlo η in a stage Ctrl-C can stop, on a Dask ``client`` when given."""
     from camplan.evaluation import monte_carlo
 
     map_cell = (study.spec.targets.sampling.spacing or 1.0) / 2
     progress_line(f"Monte-Carlo η from {samples:,} samples")
     return run_stage(lambda: monte_carlo(study, placement, samples=samples, seed=seed, k=k,
-                                         map_cell=map_cell, progress=False),
+                                         map_cell=map_cell, progress=False, client=client),
                      stage="the Monte-Carlo estimate")
 
 

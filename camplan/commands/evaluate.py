@@ -11,6 +11,7 @@ import typer
 from rich.table import Table
 
 from camplan.atomic import check_output_folder, output_lock, result_folder, write_text
+from camplan.commands._cluster import SchedulerOption, WorkersOption, open_cluster
 from camplan.commands._common import (
     JsonOption,
     KOption,
@@ -35,6 +36,7 @@ RESULT_FILES = frozenset({"map.png", "evaluation.json"})
 
 
 def evaluate(
+    ctx: typer.Context,
     study_path: StudyArgument,
     placement_path: PlacementArgument,
     samples: SamplesOption = 100_000,
@@ -46,6 +48,8 @@ def evaluate(
     max_pairs: MaxPairsOption = DEFAULT_MAX_PAIRS,
     max_memory: MaxMemoryOption = None,
     as_json: JsonOption = False,
+    workers: WorkersOption = None,
+    scheduler: SchedulerOption = None,
 ) -> None:
     """Monte-Carlo η of a placement file, each camera's contribution, and a map."""
     quiet(as_json)
@@ -64,7 +68,8 @@ def evaluate(
             warnings.append(f"--k: k = {k} is larger than the {len(placement.cameras)} cameras "
                             f"of the placement; η is 0")
         warn_all(warnings)
-        estimate = estimate_eta(study, placement.cameras, samples, seed, k)
+        estimate = estimate_eta(study, placement.cameras, samples, seed, k,
+                                open_cluster(ctx, workers, scheduler))
         cameras = placement.cameras
         rows = [{"camera": i + 1, "candidate": int(placement.candidate[i]),
                  "type": cameras.camera_types[cameras.type[i]].name,

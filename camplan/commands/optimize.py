@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from camplan.atomic import check_output_folder, output_lock, result_folder, write_text
+from camplan.commands._cluster import SchedulerOption, WorkersOption, open_cluster
 from camplan.commands._common import (
     CamerasOption,
     JsonOption,
@@ -92,6 +93,7 @@ def _progress_printer(as_json: bool):
 
 
 def optimize(
+    ctx: typer.Context,
     study_path: StudyArgument,
     solver: Annotated[str, typer.Option(metavar="NAME",
                                         help="solver name (see `camplan solvers`)")] = "auto",
@@ -114,6 +116,8 @@ def optimize(
     max_pairs: MaxPairsOption = DEFAULT_MAX_PAIRS,
     max_memory: MaxMemoryOption = None,
     as_json: JsonOption = False,
+    workers: WorkersOption = None,
+    scheduler: SchedulerOption = None,
 ) -> None:
     """Choose cameras for a study; write placement.yaml, map.png, summary.json, summary.md."""
     quiet(as_json)
@@ -135,7 +139,9 @@ def optimize(
         check_monte_carlo(samples, m or len(study.candidates), max_pairs)
         warnings = study_warnings(study)
         warn_all(warnings)
-        vm = build_matrix(study) if matrix is None else saved_matrix(matrix, study)
+        client = open_cluster(ctx, workers, scheduler)
+        vm = (build_matrix(study, client=client) if matrix is None
+              else saved_matrix(matrix, study))
         problem = make_problem(study, vm, cameras, coverage, k, drop_unreachable)
         late = problem_warnings(problem, problem.cameras if problem.sense == "fix" else None)
         warn_all(late)
@@ -154,7 +160,7 @@ def optimize(
                      f"({why})", code=1)
             raise NoAnswerError(f"{study_path}: {solver} found no placement ({why}); try a "
                                 f"longer --time-limit or another --solver")
-        estimate = estimate_eta(study, result, samples, seed, problem.k)
+        estimate = estimate_eta(study, result, samples, seed, problem.k, client)
         summary = add_eta(summary, estimate)
         with result_folder(out) as staging:
             write_placement(staging / "placement.yaml", study, result.chosen, {

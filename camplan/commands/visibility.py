@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from camplan.commands._cluster import SchedulerOption, WorkersOption, open_cluster
 from camplan.commands._common import (
     BackendOption,
     JsonOption,
@@ -56,6 +57,7 @@ def _visibility_table(summary: dict, title: str) -> Table:
 
 
 def visibility(
+    ctx: typer.Context,
     study_path: StudyArgument,
     backend: BackendOption = "auto",
     save: Annotated[Path | None, typer.Option("--save", metavar="M.npz",
@@ -65,6 +67,8 @@ def visibility(
                                               help="write a coverage map (.png)")] = None,
     max_pairs: MaxPairsOption = DEFAULT_MAX_PAIRS,
     max_memory: MaxMemoryOption = None,
+    workers: WorkersOption = None,
+    scheduler: SchedulerOption = None,
 ) -> None:
     """Build the visibility matrix of a study and report its size and cost."""
     quiet(as_json)
@@ -76,7 +80,7 @@ def visibility(
     study = load(study_path, max_pairs, max_memory)
     warnings = study_warnings(study)
     warn_all(warnings)
-    vm = build_matrix(study, backend)
+    vm = build_matrix(study, backend, open_cluster(ctx, workers, scheduler))
     summary = {"study": study.name, **vm.summary(), "warnings": warnings}
     if plot is not None:  # the plot first: it is the part that can still fail
         _coverage_plot(vm, study, plot)
