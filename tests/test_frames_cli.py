@@ -16,7 +16,7 @@ from camplan.cli import app
 from camplan.frames import Requests, select
 
 ROOT = Path(__file__).resolve().parents[1]
-SAMPLE = ROOT / "environments" / "frames_requests.yaml"
+SAMPLE = ROOT / "environments" / "frames" / "requests.yaml"
 runner = CliRunner()
 
 

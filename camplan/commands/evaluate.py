@@ -11,7 +11,12 @@ import typer
 from rich.table import Table
 
 from camplan.atomic import check_output_folder, output_lock, result_folder, write_text
-from camplan.commands._cluster import SchedulerOption, WorkersOption, open_cluster
+from camplan.commands._cluster import (
+    SchedulerOption,
+    WorkersOption,
+    check_cluster_options,
+    open_cluster,
+)
 from camplan.commands._common import (
     JsonOption,
     KOption,
@@ -53,6 +58,7 @@ def evaluate(
 ) -> None:
     """Monte-Carlo η of a placement file, each camera's contribution, and a map."""
     quiet(as_json)
+    check_cluster_options(workers, scheduler)
     from camplan.report.placement import read_placement
     from camplan.sizing import check_monte_carlo
     from camplan.suspicious import study_warnings

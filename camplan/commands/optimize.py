@@ -9,7 +9,12 @@ import typer
 from rich.table import Table
 
 from camplan.atomic import check_output_folder, output_lock, result_folder, write_text
-from camplan.commands._cluster import SchedulerOption, WorkersOption, open_cluster
+from camplan.commands._cluster import (
+    SchedulerOption,
+    WorkersOption,
+    check_cluster_options,
+    open_cluster,
+)
 from camplan.commands._common import (
     CamerasOption,
     JsonOption,
@@ -121,6 +126,7 @@ def optimize(
 ) -> None:
     """Choose cameras for a study; write placement.yaml, map.png, summary.json, summary.md."""
     quiet(as_json)
+    check_cluster_options(workers, scheduler)
     from camplan import interrupt
     from camplan.report.placement import write_placement
     from camplan.report.summary import add_eta, optimize_summary, summary_markdown

@@ -8,7 +8,12 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from camplan.commands._cluster import SchedulerOption, WorkersOption, open_cluster
+from camplan.commands._cluster import (
+    SchedulerOption,
+    WorkersOption,
+    check_cluster_options,
+    open_cluster,
+)
 from camplan.commands._common import (
     BackendOption,
     JsonOption,
@@ -72,6 +77,7 @@ def visibility(
 ) -> None:
     """Build the visibility matrix of a study and report its size and cost."""
     quiet(as_json)
+    check_cluster_options(workers, scheduler)
     from camplan.suspicious import study_warnings
 
     check_suffix(save, ".npz", "--save")

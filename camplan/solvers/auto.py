@@ -130,7 +130,8 @@ class Auto(Solver):
                 options.setdefault("warm_start", portfolio.best.chosen)
             remaining = clock.remaining()
             portfolio.run(exact_name, get_solver(exact_name)(**options), remaining, seed)
-        if portfolio.bound is None and not portfolio.proven_infeasible:
+        if portfolio.bound is None and not (portfolio.proven_infeasible
+                                            or interrupt.requested()):
             portfolio.lp_bound(clock.remaining())
 
         best = portfolio.best
@@ -141,8 +142,9 @@ class Auto(Solver):
             status = "time_limit" if clock.expired() else "error"
         elif portfolio.closed() or (exact is not None and exact.status == "optimal"):
             status = "optimal"
-        elif clock.expired() or interrupt.requested() or (
-                exact is not None and exact.status in ("time_limit", "interrupted")):
+        elif interrupt.requested() or (exact is not None and exact.status == "interrupted"):
+            status = "interrupted"
+        elif clock.expired() or (exact is not None and exact.status == "time_limit"):
             status = "time_limit"
         else:
             status = "feasible"
@@ -206,7 +208,8 @@ class _Portfolio:
     def run(self, name: str, solver: Solver, time_limit: float | None, seed: int) -> None:
         offset = self.clock.elapsed()
         try:
-            result = solver.solve(self.problem, time_limit=time_limit, seed=seed)
+            result = solver.solve(self.problem, time_limit=time_limit, seed=seed,
+                                  progress=self.forward)
         except (UnsupportedProblemError, SolverUnavailableError):
             return
         self.results[name] = result
@@ -216,6 +219,18 @@ class _Portfolio:
             self.offer(name, offset + seconds, objective, bound, None)
         self.offer(name, self.clock.elapsed(), result.objective, result.bound,
                    result if result.has_placement else None)
+
+    def forward(self, seconds: float, objective: float | None, bound: float | None) -> None:
+        """A member's progress report, as the portfolio's: the best of it and what the
+        portfolio already holds, reported on the portfolio's clock."""
+        incumbent = None if self.best is None else self.best.objective
+        if objective is not None and self.better(objective, incumbent):
+            incumbent = objective
+        tightest = self.bound
+        if bound is not None and np.isfinite(bound) and self.tighter(bound, tightest):
+            tightest = float(bound)
+        self.clock.report(incumbent, tightest)
+        self.clock.expired()  # the portfolio's heartbeat
 
     def offer(self, name: str, seconds: float, objective: float | None,
               bound: float | None, result: SolveResult | None) -> None:

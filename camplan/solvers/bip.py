@@ -132,7 +132,8 @@ class Bip(Solver):
         chosen = lift_back(formulation.placement(highs.getSolution().col_value)
                            if has_solution else None)
         bound = info.mip_dual_bound if status in ("optimal", "time_limit", "feasible") else None
-        chosen, message = incumbent_or_repair(problem, chosen, status, "HiGHS")
+        chosen, message = incumbent_or_repair(problem, chosen, status, "HiGHS",
+                                              start_placement)
         if status == "error" and has_solution:
             status = "feasible"
         if status == "infeasible":

@@ -124,9 +124,10 @@ class BipCbc(Solver):
         reduced, lift_back = prepare(problem, self.collapse, self.reduce)
         formulation = formulate(reduced)
         model, variables = _pulp_model(formulation)
+        warm = None
         if self.warm_start is not None:
-            start = formulation.start(lift_back.to_reduced(
-                warm_start_placement(problem, self.warm_start, seed, clock)))
+            warm = warm_start_placement(problem, self.warm_start, seed, clock)
+            start = formulation.start(lift_back.to_reduced(warm))
             for variable, value in zip(variables, start.tolist(), strict=True):
                 variable.setInitialValue(value)
         log, failure, offset = "", "", 0.0
@@ -185,7 +186,7 @@ class BipCbc(Solver):
         elif status == "optimal" and has_solution:
             bound = pulp.value(model.objective)
         trace = _trace(log, sign, offset)
-        chosen, message = incumbent_or_repair(problem, chosen, status, "CBC")
+        chosen, message = incumbent_or_repair(problem, chosen, status, "CBC", warm)
         if status == "infeasible":
             message = f"CBC: {native}"
         details = {

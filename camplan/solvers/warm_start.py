@@ -69,11 +69,14 @@ def repair_placement(problem: Problem) -> np.ndarray:
 
 
 def incumbent_or_repair(problem: Problem, chosen: Any, status: str,
-                        backend: str) -> tuple[Any, str]:
+                        backend: str, warm: Any = None) -> tuple[Any, str]:
     """(placement, message): a backend's incumbent, or — when it stopped without one — the
-    repair placement if that is feasible (with a message saying so)."""
+    warm start ``warm`` it was given, else the repair placement, whichever is feasible first
+    (with a message saying so)."""
     if chosen is not None or status not in ("time_limit", "feasible"):
         return chosen, ""
+    if warm is not None and problem.is_feasible(warm):
+        return warm, f"{backend} had no incumbent when it stopped; its warm start is returned"
     fallback = repair_placement(problem)
     if not problem.is_feasible(fallback):
         return None, ""

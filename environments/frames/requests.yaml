@@ -1,5 +1,5 @@
 # A shared PTZ camera and seven users' requests (panorama coordinates in degrees).
-# Run: camplan frames environments/frames_requests.yaml --plot frames.png
+# Run: camplan frames environments/frames/requests.yaml --plot frames.png
 camera:
   pan: [-60, 60]        # reachable frame-centre range
   tilt: [-15, 15]
