@@ -45,6 +45,9 @@ __all__ = ["Auto"]
 
 #: The heuristic member draws random moves from the seed.
 RANDOMIZED = True
+#: Once a stop was requested, the LP bound is still computed up to this many matrix nonzeros
+#: (milliseconds of HiGHS); beyond, the interrupted answer has no bound rather than a wait.
+INTERRUPTED_LP_NONZEROS = 20_000
 
 
 @register
@@ -130,8 +133,10 @@ class Auto(Solver):
                 options.setdefault("warm_start", portfolio.best.chosen)
             remaining = clock.remaining()
             portfolio.run(exact_name, get_solver(exact_name)(**options), remaining, seed)
-        if portfolio.bound is None and not (portfolio.proven_infeasible
-                                            or interrupt.requested()):
+        # After Ctrl-C the caller waits for the incumbent: the LP only where it is quick.
+        quick = problem.matrix.nnz <= INTERRUPTED_LP_NONZEROS
+        if portfolio.bound is None and not portfolio.proven_infeasible and (
+                quick or not interrupt.requested()):
             portfolio.lp_bound(clock.remaining())
 
         best = portfolio.best
@@ -256,8 +261,8 @@ class _Portfolio:
 
         try:
             value = bound(self.problem, "lp", time_limit=time_limit)
-        except (UnsupportedProblemError, SolverUnavailableError, ValueError):
-            return
+        except (UnsupportedProblemError, SolverUnavailableError, ValueError, RuntimeError):
+            return  # RuntimeError: the LP stopped at its limit without a bound
         self.offer("lp", self.clock.elapsed(), None, value, None)
 
 
