@@ -199,7 +199,8 @@ def save_figure(figure, path: Path) -> None:
 
     figure.tight_layout()
     with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=120)
+        # "tight": the camera legend below the axes and the title are kept whole
+        figure.savefig(temporary, dpi=120, bbox_inches="tight")
     plt.close(figure)
 
 
