@@ -9,8 +9,7 @@ The names below are imported on first use, so ``import camplan`` stays cheap and
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from camplan._lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -38,13 +37,4 @@ _EXPORTS = {
 __all__ = ["__version__", *sorted(_EXPORTS)]
 
 
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'camplan' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, ("__version__",))

@@ -7,8 +7,7 @@ options of :mod:`camplan.report.spec`) does not pull in matplotlib.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from camplan._lazy import lazy_exports
 
 _EXPORTS = {name: "camplan.report.plots" for name in (
     "camera_footprints", "mesh_footprint", "plot_cameras", "plot_coverage_map",
@@ -18,13 +17,4 @@ _EXPORTS = {name: "camplan.report.plots" for name in (
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'camplan.report' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
