@@ -134,6 +134,9 @@ class BipCbc(Solver):
         # The CBC binary has been seen to exit with an error once in a while on a busy
         # machine; one retry keeps a benchmark running, a second failure is reported.
         for _attempt in range(2):
+            if clock.expired():
+                failure = failure or "no time left to start CBC"
+                break
             with tempfile.TemporaryDirectory(prefix="camplan-cbc-") as folder:
                 log_path = os.path.join(folder, "cbc.log")
                 with warnings.catch_warnings():
@@ -158,8 +161,14 @@ class BipCbc(Solver):
                 break
         if failure:
             tail = " | ".join(log.strip().splitlines()[-3:])
-            return self.finish(problem, clock, None, "error",
-                               message=f"CBC failed: {failure} (log: {tail})",
+            message = f"CBC failed: {failure} (log: {tail})"
+            if not clock.expired():
+                return self.finish(problem, clock, None, "error", message=message,
+                                   info={"native_status": "PulpSolverError"})
+            # out of time before CBC answered: the warm start, if any, is the incumbent
+            chosen, fallback = incumbent_or_repair(problem, None, "time_limit", "CBC", warm)
+            return self.finish(problem, clock, chosen, "time_limit",
+                               message=f"{message}; {fallback}" if fallback else message,
                                info={"native_status": "PulpSolverError"})
         if self.verbose:
             print(log)
