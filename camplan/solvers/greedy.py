@@ -128,6 +128,35 @@ def _score(gain: float, cost: float, use_ratio: bool) -> float:
     return math.inf if gain > 0 else 0.0
 
 
+class GreedyState:
+    """The cameras a greedy has chosen and what they cover: per-target counts (M,), the
+    covered value and the packing; forced-in candidates are added at construction.
+    ``order`` lists the candidates in the order they were added."""
+
+    def __init__(self, problem: Problem, model: cov.CoverageModel, scoring) -> None:
+        self.columns, self.row_value, self.threshold = model.columns, scoring.row_value, \
+            model.threshold
+        self.packing = Packing(problem, model)
+        self.counts = np.zeros(model.n_targets)
+        self.covered = 0.0
+        self.order: list[int] = []
+        for candidate in np.flatnonzero(model.forced):
+            self.add(int(candidate))
+
+    def add(self, candidate: int) -> None:
+        """Choose ``candidate``."""
+        self.covered += cov.apply_column(candidate, 1.0, self.counts, self.row_value,
+                                         self.threshold, *self.columns)
+        self.packing.add(candidate)
+        self.order.append(candidate)
+
+    def remove(self, candidate: int) -> None:
+        """Give ``candidate`` up again (it stays in ``order``)."""
+        self.covered += cov.apply_column(candidate, -1.0, self.counts, self.row_value,
+                                         self.threshold, *self.columns)
+        self.packing.remove(candidate)
+
+
 def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | None = None,
                      prune: bool = True, clock: Clock | None = None,
                      max_iterations: int | None = None) -> GreedyRun:
@@ -147,25 +176,14 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
     row_value = scoring.row_value
     k, threshold = model.k, model.threshold
     costs = model.costs
-    packing = Packing(problem, model)
-    counts = np.zeros(model.n_targets)
-    covered = 0.0
-    order: list[int] = []
-
-    def add(candidate: int) -> None:
-        nonlocal covered
-        covered += cov.apply_column(candidate, 1.0, counts, row_value, threshold, *columns)
-        packing.add(candidate)
-        order.append(candidate)
-
-    for candidate in model.forced.nonzero()[0]:
-        add(int(candidate))
+    state = GreedyState(problem, model, scoring)
+    packing, counts, order, add = state.packing, state.counts, state.order, state.add
 
     is_min = problem.sense == "min"
     penalty = model.penalty
 
     def objective() -> float:
-        return packing.cost_sum if is_min else covered - penalty * packing.n_chosen
+        return packing.cost_sum if is_min else state.covered - penalty * packing.n_chosen
 
     trace = [(clock.elapsed(), None if is_min else objective(), None)]
     prefix_values = [objective()]
@@ -187,7 +205,7 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
         heapq.heapify(heap)
 
     while True:
-        if is_min and covered >= scoring.feasible_from:
+        if is_min and state.covered >= scoring.feasible_from:
             break
         if max_iterations is not None and steps >= max_iterations:
             stopped = "max_iterations"
@@ -250,17 +268,15 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
         # Best prefix by exact objective (ties: fewer cameras).
         keep = int(np.argmax(prefix_values))
         chosen_order = order[:n_forced + keep]
-    met = (not is_min) or covered >= scoring.feasible_from
+    met = (not is_min) or state.covered >= scoring.feasible_from
     if is_min and prune and met:
         removable = [c for c in order[n_forced:] if model.signature[c] == -1]
         # Most expensive first, then the latest added.
         position = {c: i for i, c in enumerate(order)}
         for candidate in sorted(removable, key=lambda c: (-costs[c], -position[c])):
             change = cov.move_delta(candidate, -1, counts, row_value, threshold, *columns)
-            if covered + change >= scoring.feasible_from:
-                covered += cov.apply_column(candidate, -1.0, counts, row_value, threshold,
-                                            *columns)
-                packing.remove(candidate)
+            if state.covered + change >= scoring.feasible_from:
+                state.remove(candidate)
                 chosen_order.remove(candidate)
     if is_min:
         trace.append((clock.elapsed(), float(costs[chosen_order].sum()) if met else None, None))

@@ -28,9 +28,8 @@ import numpy as np
 
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
-from camplan.solvers._packing import Packing
 from camplan.solvers.base import Capabilities, Solver, SolveResult
-from camplan.solvers.greedy import surrogate_gains, warm_up_kernels
+from camplan.solvers.greedy import GreedyState, surrogate_gains, warm_up_kernels
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock
 
@@ -76,24 +75,12 @@ class StochasticGreedy(Solver):
         scoring = model.scoring(problem)
         rng = np.random.default_rng(seed)
         columns, row_value = model.columns, scoring.row_value
-        packing = Packing(problem, model)
-        counts = np.zeros(model.n_targets)
-        covered = 0.0
-        order: list[int] = []
-
-        def add(candidate: int) -> None:
-            nonlocal covered
-            covered += cov.apply_column(candidate, 1.0, counts, row_value, model.threshold,
-                                        *columns)
-            packing.add(candidate)
-            order.append(candidate)
-
-        for candidate in np.flatnonzero(model.forced):
-            add(int(candidate))
+        state = GreedyState(problem, model, scoring)
+        packing, counts, order = state.packing, state.counts, state.order
         n = model.n_candidates
         limit = min(model.max_cameras, n)
         size = sample_size(n, limit, self.epsilon)
-        trace = [(clock.elapsed(), covered, None)]
+        trace = [(clock.elapsed(), state.covered, None)]
         evaluations = 0
         status = "feasible"
         while True:
@@ -115,8 +102,9 @@ class StochasticGreedy(Solver):
                 evaluations += int(pool.size)
                 if not (gains > 0).any():
                     break
-            add(int(np.argmax(gains)))  # ties: the smallest index
-            trace.append((clock.elapsed(), covered - model.penalty * packing.n_chosen, None))
+            state.add(int(np.argmax(gains)))  # ties: the smallest index
+            trace.append((clock.elapsed(), state.covered - model.penalty * packing.n_chosen,
+                          None))
         info: dict[str, Any] = {"evaluations": evaluations, "sample_size": size,
                                 "order": order}
         message = "" if status == "feasible" else "stopped before the greedy finished"
