@@ -162,14 +162,18 @@ class BipCbc(Solver):
         if failure:
             tail = " | ".join(log.strip().splitlines()[-3:])
             message = f"CBC failed: {failure} (log: {tail})"
+            info = {"native_status": "PulpSolverError"}
+            if warm is not None and problem.is_feasible(warm):
+                # the warm start is still a feasible answer, with nothing proven about it
+                return self.finish(problem, clock, warm,
+                                   "time_limit" if clock.expired() else "feasible",
+                                   message=f"{message}; its warm start is returned", info=info)
             if not clock.expired():
-                return self.finish(problem, clock, None, "error", message=message,
-                                   info={"native_status": "PulpSolverError"})
-            # out of time before CBC answered: the warm start, if any, is the incumbent
-            chosen, fallback = incumbent_or_repair(problem, None, "time_limit", "CBC", warm)
+                return self.finish(problem, clock, None, "error", message=message, info=info)
+            chosen, fallback = incumbent_or_repair(problem, None, "time_limit", "CBC")
             return self.finish(problem, clock, chosen, "time_limit",
                                message=f"{message}; {fallback}" if fallback else message,
-                               info={"native_status": "PulpSolverError"})
+                               info=info)
         if self.verbose:
             print(log)
 
