@@ -1,6 +1,7 @@
 """Shared test fixtures: expensive instances built once per session, a guard that no test
-leaves the process-wide stop flag (`camplan.interrupt`) set for the next one, and the CLI's
-click command built once for every in-process `CliRunner` run."""
+leaves the process-wide stop flag (`camplan.interrupt`) set for the next one, the CLI's
+click command built once for every in-process `CliRunner` run, and the longest test files
+collected first so that `make test`'s two xdist workers finish together."""
 
 from __future__ import annotations
 
@@ -18,6 +19,45 @@ from camplan import interrupt
 # command (a missing private name only makes the runs slower again).
 if hasattr(typer.testing, "_get_command"):
     typer.testing._get_command = functools.cache(typer.testing._get_command)
+
+
+#: Test files by how long they take (wall seconds on a loaded machine, longest first; the
+#: others follow in their own order). `make test` runs ``--dist loadfile
+#: --no-loadscope-reorder``: each worker takes the next whole file in collection order, so
+#: with the long ones first a short one — not a 30 s notebook or SIGKILL file — is what
+#: finishes last. (xdist's own reordering sorts by the number of tests, which put the files
+#: with two slow tests at the very end.)
+LONGEST_FIRST = [
+    "test_solvers_conformance.py",
+    "test_notebooks.py",
+    "test_scale_cli.py",
+    "test_sdp.py",
+    "test_cli.py",
+    "test_reference_loop.py",
+    "test_kill.py",
+    "test_bad_inputs.py",
+    "test_frames_exact.py",
+    "test_problems.py",
+    "test_dask.py",
+    "test_browser.py",
+    "test_solvers_bip.py",
+    "test_service_faults.py",
+    "test_solvers_approximate.py",
+    "test_auto.py",
+    "test_frames_approx.py",
+    "test_sigint.py",
+    "test_report_installation.py",
+    "test_service_bad_input.py",
+    "test_occlusion_discretization.py",
+    "test_min_cameras.py",
+    "test_service_api.py",
+]
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Longest files first (a stable sort: the order inside each file is kept)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
 @pytest.fixture(scope="session")
