@@ -107,3 +107,25 @@ def test_cli_on_an_existing_scheduler(client, serial, tmp_path):
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["workers"] == 2
     assert_same(camplan.VisibilityMatrix.load(saved).matrix, serial.matrix)
+
+
+def test_optimize_on_an_existing_scheduler_equals_serial(client, tmp_path):
+    """`optimize` builds the matrix and estimates η on the cluster: the same cameras and η as
+    the serial run (the `--workers N` start-up itself is test_scale_cli's)."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from camplan.cli import app
+
+    square = ROOT / "environments" / "square.yaml"
+    answers = []
+    for options in ([], ["--scheduler", client.scheduler.address]):
+        out = tmp_path / f"opt{len(options)}"
+        result = CliRunner().invoke(app, ["optimize", str(square), "--solver", "greedy",
+                                          "--samples", "2000", "--out", str(out), "--json",
+                                          *options])
+        assert result.exit_code == 0, result.output
+        summary = json.loads(result.stdout)
+        answers.append((summary["chosen"], summary["eta"]))
+    assert answers[0] == answers[1]

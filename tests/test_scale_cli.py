@@ -42,8 +42,11 @@ def test_an_unreachable_scheduler_is_bad_input():
     assert len(result.stderr.strip().splitlines()) == 1
 
 
-@pytest.mark.slow  # starts two LocalClusters
-def test_visibility_and_optimize_on_two_workers_equal_serial(tmp_path):
+@pytest.mark.slow  # starts a LocalCluster
+def test_visibility_on_two_workers_equals_serial(tmp_path):
+    """The CLI's own `--workers 2` start-up, end to end. (`optimize` on a cluster, through the
+    same `open_cluster`, is test_dask's `--scheduler` run on its module cluster: one cluster
+    start fewer.)"""
     serial, cluster = tmp_path / "serial.npz", tmp_path / "cluster.npz"
     assert runner.invoke(app, ["visibility", str(SQUARE), "--save", str(serial)]).exit_code == 0
     result = runner.invoke(app, ["visibility", str(SQUARE), "--save", str(cluster),
@@ -53,12 +56,3 @@ def test_visibility_and_optimize_on_two_workers_equal_serial(tmp_path):
     a, b = VisibilityMatrix.load(serial).matrix, VisibilityMatrix.load(cluster).matrix
     np.testing.assert_array_equal(a.indices, b.indices)
     np.testing.assert_array_equal(a.indptr, b.indptr)
-    answers = []
-    for options in ([], ["--workers", "2"]):
-        out = tmp_path / f"opt{len(options)}"
-        result = runner.invoke(app, ["optimize", str(SQUARE), "--solver", "greedy", "--samples",
-                                     "2000", "--out", str(out), "--json", *options])
-        assert result.exit_code == 0, result.output
-        summary = json.loads(result.stdout)
-        answers.append((summary["chosen"], summary["eta"]))
-    assert answers[0] == answers[1]
