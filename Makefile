@@ -21,7 +21,7 @@ run: $(STAMP)
 # would otherwise recompile camplan and the rewritten tests from source
 test: $(STAMP)
 	$(BIN)/ruff check camplan tests benchmarks notebooks
-	env -u PYTHONDONTWRITEBYTECODE $(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder --durations=10
+	env -u PYTHONDONTWRITEBYTECODE $(BIN)/python -m pytest -q -n 2 --dist loadgroup --no-loadscope-reorder --durations=10
 
 lint: $(STAMP)
 	$(BIN)/ruff check camplan tests benchmarks notebooks

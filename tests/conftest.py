@@ -1,7 +1,7 @@
 """Shared test fixtures: expensive instances built once per session, a guard that no test
 leaves the process-wide stop flag (`camplan.interrupt`) set for the next one, the CLI's
 click command built once for every in-process `CliRunner` run, and the longest test files
-collected first so that `make test`'s two xdist workers finish together."""
+collected first and grouped by file so that `make test`'s two xdist workers finish together."""
 
 from __future__ import annotations
 
@@ -22,16 +22,16 @@ if hasattr(typer.testing, "_get_command"):
 
 
 #: Test files by how long they take (wall seconds on a loaded machine, longest first; the
-#: others follow in their own order). `make test` runs ``--dist loadfile
-#: --no-loadscope-reorder``: each worker takes the next whole file in collection order, so
-#: with the long ones first a short one — not a 30 s notebook or SIGKILL file — is what
-#: finishes last. (xdist's own reordering sorts by the number of tests, which put the files
-#: with two slow tests at the very end.)
+#: others follow in their own order). `make test` runs ``--dist loadgroup
+#: --no-loadscope-reorder``: each worker takes the next whole group (`xdist_group` below) in
+#: collection order, so with the long ones first a short one — not a 30 s notebook or
+#: SIGKILL file — is what finishes last. (xdist's own reordering sorts by the number of
+#: tests, which put the files with two slow tests at the very end.)
 LONGEST_FIRST = [
     "test_solvers_conformance.py",
+    "test_sdp.py",
     "test_notebooks.py",
     "test_scale_cli.py",
-    "test_sdp.py",
     "test_cli.py",
     "test_reference_loop.py",
     "test_kill.py",
@@ -53,11 +53,21 @@ LONGEST_FIRST = [
     "test_service_api.py",
 ]
 
+#: Files run on the worker of another file. `solver_instances.solved` caches the seed-0 runs
+#: per process: test_sdp checks the conformance suite's own sdp runs (about 5 CPU s of SCS)
+#: only when both files run in the same worker.
+SAME_WORKER = {"test_sdp.py": "test_solvers_conformance.py"}
+
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Longest files first (a stable sort: the order inside each file is kept)."""
+    """Longest files first (a stable sort: the order inside each file is kept), and each file
+    one xdist group, so that ``--dist loadgroup`` sends whole files (as ``loadfile`` would)
+    and the `SAME_WORKER` ones together."""
     rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+    for item in items:
+        name = item.path.name
+        item.add_marker(pytest.mark.xdist_group(SAME_WORKER.get(name, name)))
 
 
 @pytest.fixture(scope="session")

@@ -139,6 +139,25 @@ def test_continuous_zoom_algorithms_agree_and_beat_every_discretisation(instance
     assert on_grid.value <= best.value + 1e-9 * (1 + best.value)
 
 
+@pytest.mark.xfail(strict=True, reason="vc-ic and vc-ic-ds miss the optimum at z = the two "
+                   "requests' shared z (0.61049 at z_max instead of 0.62094; bvc finds it, so "
+                   "does vc-ic-ds without the second request): a bug in the incremental "
+                   "sweep, found by hypothesis (test_frames_approx) and left to the frames "
+                   "code's owner")
+def test_incremental_sweeps_find_the_optimum_at_a_shared_request_zoom():
+    requests = Requests(np.array([-2.394600622182508, -3.907482230507106]),
+                        np.array([-1.582517582059984, -2.9306116728803295]),
+                        np.array([5.420363838831705, 3.907482230507106]),
+                        np.array([4.278705763700675, 2.9306116728803295]),
+                        np.array([1.953741115253553, 1.953741115253553]), np.zeros(2))
+    camera = Camera(pan=(0.0, 0.0), tilt=(0.0, 0.0), zoom=(1.0, 2.0), aspect=(4.0, 3.0))
+    kwargs = dict(metric="iom", b=1.0, weights=np.array([1.0, 0.0]))
+    best = ZOOM_METHODS["bvc"](requests, camera, **kwargs)
+    assert best.frame.z == requests.z[0]
+    for name in ("vc-ic", "vc-ic-ds"):
+        assert _close(ZOOM_METHODS[name](requests, camera, **kwargs).value, best.value), name
+
+
 def test_degenerate_cases_by_hand():
     camera = Camera(pan=(0, 10), tilt=(0, 5), zoom_levels=(1.0, 2.0))
     one = Requests.from_frames([[3, 2, 1]])
