@@ -34,6 +34,19 @@ else:
     sync_api = pytest.importorskip("playwright.sync_api")
 
 
+@pytest.fixture(scope="module")
+def browser():
+    """One headless Chromium (and Playwright driver) for the module's tests; each test opens
+    its own context (its own storage, as a fresh browser profile would have)."""
+    with sync_api.sync_playwright() as playwright:
+        chromium = playwright.chromium.launch(executable_path=CHROMIUM, headless=True,
+                                              args=ARGS)
+        try:
+            yield chromium
+        finally:
+            chromium.close()
+
+
 def draw(page, rect, width=1600):
     box = page.locator("#pano").bounding_box()
     k = box["width"] / width
@@ -51,17 +64,15 @@ def snapshot(page) -> dict:
         satisfaction: document.getElementById('satisfaction').textContent})""")
 
 
-def test_three_users_steer_the_camera_and_vote(tmp_path):
+def test_three_users_steer_the_camera_and_vote(tmp_path, browser):
     config = ServiceConfig(driver=SimulatedCamera(PANORAMA, speed=(3000, 3000, 3000)),
                            db_path=tmp_path / "s.sqlite", panorama=PANORAMA,
                            cycle_seconds=0.5, method="grid",
                            voting=VotingSettings(cycles=1000))
     shots = tmp_path / "shots"
     shots.mkdir()
-    with running(config) as url, sync_api.sync_playwright() as playwright:
-        context = playwright.chromium.launch_persistent_context(
-            str(tmp_path / "profile"), executable_path=CHROMIUM, headless=True, args=ARGS,
-            viewport={"width": 1400, "height": 820})
+    with running(config) as url:
+        context = browser.new_context(viewport={"width": 1400, "height": 820})
         try:
             pages = []
             for name, rect in USERS.items():
@@ -155,13 +166,13 @@ class JammedCamera(SimulatedCamera):
         raise RuntimeError("pan motor jammed")
 
 
-def test_the_page_shows_a_camera_fault(tmp_path):
+def test_the_page_shows_a_camera_fault(tmp_path, browser):
     config = ServiceConfig(driver=JammedCamera(PANORAMA), db_path=tmp_path / "s.sqlite",
                            panorama=PANORAMA, cycle_seconds=0.3, method="grid")
-    with running(config) as url, sync_api.sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+    with running(config) as url:
+        context = browser.new_context()
         try:
-            page = browser.new_page()
+            page = context.new_page()
             page.goto(url)
             page.fill("#name", "ann")
             page.click("#join button")
@@ -172,4 +183,4 @@ def test_the_page_shows_a_camera_fault(tmp_path):
                 "Camera fault: camera: RuntimeError: pan motor jammed")
             assert page.locator("#cycle").inner_text() != "–"  # the cycle goes on
         finally:
-            browser.close()
+            context.close()
