@@ -9,6 +9,7 @@ multipliers, and a model too large for the memory limit refused with a useful me
 from __future__ import annotations
 
 import functools
+import importlib.util
 import math
 import tracemalloc
 from pathlib import Path
@@ -32,8 +33,10 @@ from camplan.solvers.sdp import (
     solve_lifted,
 )
 
-pytest.importorskip("cvxpy")
-pytest.importorskip("scs")
+# found without importing: cvxpy's import (about 1.3 CPU s) would be paid at collection by
+# every xdist worker, not only by the one that runs this file
+if importlib.util.find_spec("cvxpy") is None or importlib.util.find_spec("scs") is None:
+    pytest.skip("the sdp solver needs cvxpy and scs", allow_module_level=True)
 
 FEASIBLE = sorted(name for name in INSTANCES if name != "min-infeasible")
 #: The LP and SDP bounds are compared within this (relative) solver tolerance; the SDP's safe
