@@ -15,7 +15,9 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/camplan optimize environments/room10.yaml --out results/room10
 
-# two pytest-xdist workers, one test file each at a time (module fixtures are built once);
+# two pytest-xdist workers, one test file each at a time (module fixtures are built once):
+# tests/conftest.py marks each file an xdist group (files that share per-process caches, one
+# group) and collects the longest files first, which --no-loadscope-reorder keeps;
 # bytecode caching on even where the environment turns it off (PYTHONDONTWRITEBYTECODE): the
 # suite starts many Python processes (CLI runs, notebook kernels, Dask workers), and each
 # would otherwise recompile camplan and the rewritten tests from source
