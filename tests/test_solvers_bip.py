@@ -66,6 +66,17 @@ def test_unreachable_samples_stop_min_before_solving(solver):
     assert solvers.solve(problem.drop_unreachable(), solver=solver).objective == 1.0
 
 
+def test_bip_cbc_returns_its_warm_start_when_cbc_gives_no_result():
+    # No time is left to start CBC: the feasible warm start is the answer, nothing proven.
+    problem = instance("fix-k2-groups")
+    best = brute_force(problem)
+    result = solvers.solve(problem, "bip-cbc", warm_start=best.placement, time_limit=1e-6)
+    assert result.status == "time_limit" and result.bound is None
+    np.testing.assert_array_equal(result.chosen, best.placement)
+    assert "no time left to start CBC" in result.message
+    assert "warm start is returned" in result.message
+
+
 @pytest.mark.parametrize("solver", EXACT)
 def test_warm_start_is_used(solver, hard_problem):
     problem = instance("fix-k2-groups")

@@ -163,10 +163,9 @@ class BipCbc(Solver):
             tail = " | ".join(log.strip().splitlines()[-3:])
             message = f"CBC failed: {failure} (log: {tail})"
             info = {"native_status": "PulpSolverError"}
-            if warm is not None and problem.is_feasible(warm):
-                # the warm start is still a feasible answer, with nothing proven about it
-                return self.finish(problem, clock, warm,
-                                   "time_limit" if clock.expired() else "feasible",
+            warm_status = _warm_start_status(problem, warm, clock)
+            if warm_status is not None:
+                return self.finish(problem, clock, warm, warm_status,
                                    message=f"{message}; its warm start is returned", info=info)
             if not clock.expired():
                 return self.finish(problem, clock, None, "error", message=message, info=info)
@@ -199,11 +198,10 @@ class BipCbc(Solver):
         elif status == "optimal" and has_solution:
             bound = pulp.value(model.objective)
         trace = _trace(log, sign, offset)
-        if status == "error" and chosen is None and warm is not None and \
-                problem.is_feasible(warm):
+        if status == "error" and chosen is None:
             # CBC stopped without a result we can read (seen when a cold start leaves it a
-            # fraction of a second): its warm start is still a feasible answer
-            status = "time_limit" if clock.expired() else "feasible"
+            # fraction of a second)
+            status = _warm_start_status(problem, warm, clock) or status
         chosen, message = incumbent_or_repair(problem, chosen, status, "CBC", warm)
         if status == "infeasible":
             message = f"CBC: {native}"
@@ -215,6 +213,15 @@ class BipCbc(Solver):
             "backend_objective": pulp.value(model.objective) if has_solution else None,
         }
         return self.finish(problem, clock, chosen, status, bound, trace, message, details)
+
+
+def _warm_start_status(problem: Problem, warm: Any, clock: Clock) -> str | None:
+    """The status under which the warm start ``warm`` is returned when CBC stopped without a
+    result camplan can read: a feasible answer with nothing proven about it, ``time_limit``
+    once the time is up, else ``feasible``; None when there is no feasible warm start."""
+    if warm is None or not problem.is_feasible(warm):
+        return None
+    return "time_limit" if clock.expired() else "feasible"
 
 
 def _pulp_model(formulation: Formulation) -> tuple[Any, list[Any]]:
