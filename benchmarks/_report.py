@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import platform
 import time
 from pathlib import Path
@@ -13,6 +14,8 @@ from camplan.atomic import write_text
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"
 ENVIRONMENTS = ROOT / "environments"
+#: When the benchmark imported this module (about when it started), for its run time.
+STARTED = time.perf_counter()
 
 
 def markdown_table(header: list[str], rows: list[list]) -> str:
@@ -40,10 +43,14 @@ def machine() -> str:
 
 
 def write_result(name: str, title: str, body: str, script: str) -> Path:
-    """Write ``results/NAME`` atomically with a title and the machine line; print it too.
+    """Write ``results/NAME`` atomically with a title, the machine line, the script's run time
+    and the load averages when written (the 5- and 15-minute ones cover most runs); print it.
     ``script`` is the benchmark's ``__file__``."""
-    text = (f"# {title}\n\nMachine: {machine()}. Produced by "
-            f"`python benchmarks/{Path(script).name}`.\n\n{body.strip()}\n")
+    load = " / ".join(f"{value:.1f}" for value in os.getloadavg())
+    text = (f"# {title}\n\nMachine: {machine()}; load average (1 / 5 / 15 min) when written: "
+            f"{load} on {os.cpu_count()} cores. Produced by "
+            f"`python benchmarks/{Path(script).name}` in {time.perf_counter() - STARTED:.0f} s."
+            f"\n\n{body.strip()}\n")
     path = write_text(RESULTS / name, text)
     print(text)
     print(f"wrote {path}")
