@@ -18,12 +18,13 @@ from camplan import interrupt
 from camplan.errors import StudyError
 from camplan.frames._plateau import candidate_axes
 from camplan.frames.brute import brute, brute_corners, grid_axes
-from camplan.frames.corners import _ramp_points, corners
+from camplan.frames.corners import corners
 from camplan.frames.fixed_size import _certify, _chain, _sweep_batch, fixed_size
 from camplan.frames.generator import generate
 from camplan.frames.grid import grid, grid_values
 from camplan.frames.metrics import discount, resolution_form, total
 from camplan.frames.model import Camera, Requests
+from camplan.frames.plateau_bounds import ramp_points
 from camplan.frames.zoom import METHODS as ZOOM_METHODS
 
 half = st.integers(-12, 12).map(lambda v: 0.5 * v)
@@ -254,7 +255,7 @@ def test_a_batch_sweep_between_two_queries_misses_no_line(instance, z):
     k, z_eff, b_eff = resolution_form(requests, "giom", 1.0, weights, camera.aspect)
     k = k * discount(z_eff, np.float64(z), b_eff)
     xs, ys = candidate_axes(requests, camera, z)
-    xp, sign, owner = _ramp_points(requests.x0, requests.x1, 2.0 * z)
+    xp, sign, owner = ramp_points(requests.x0, requests.x1, 2.0 * z)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     frames = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)])
     values = total(requests, frames, "giom", 1.0, weights).reshape(gx.shape)

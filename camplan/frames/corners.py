@@ -10,11 +10,11 @@ b ≤ ỹ, so one pass gives it at every candidate ỹ — O(n) per line, O(n²m
 
 What this implementation adds, keeping the answer exact: bounds that let most of the work go.
 Per zoom level, the candidate centres are cut into ≤ 64 × 64 cells with the bound
-Σ_i k_i · max_cell ox_i · max_cell oy_i (`_cell_bounds`); levels are visited in decreasing
-cell maximum and skipped once it cannot beat the best value found. In a visited level every
-line x = x̃ gets min(its strip's cell bound, U(x̃) = Σ_i k_i · ox_i(x̃) · min(H, h_i)) (U for all
-lines by one sorted prefix sum); lines are walked in decreasing bound and the walk stops at the
-first that cannot win. The worst case stays O(n²m); clustered requests (the seeds' generator)
+Σ_i k_i · max_cell ox_i · max_cell oy_i (`plateau_bounds.cell_bounds`); levels are visited in
+decreasing cell maximum and skipped once it cannot beat the best value found. In a visited level
+every line x = x̃ gets min(its strip's cell bound, U(x̃) = Σ_i k_i · ox_i(x̃) · min(H, h_i)) (U for
+all lines by one sorted prefix sum); lines are walked in decreasing bound and the walk stops at
+the first that cannot win. The worst case stays O(n²m); clustered requests (the seeds' generator)
 prune most lines and levels. The line walk and the cell bounds are compiled with numba.
 
 Metrics iom, giom and crr (sums of plateaus). IoU satisfies the same lemma but is not
@@ -33,10 +33,10 @@ from camplan.frames._plateau import candidate_axes
 from camplan.frames.brute import brute_corners
 from camplan.frames.metrics import check_metric, discount, resolution_form, total
 from camplan.frames.model import Camera, Frame, Requests, Solution
+from camplan.frames.plateau_bounds import cell_bounds, ramp_points, strips
 
 __all__ = ["METHODS", "corners"]
 
-_SIGNS = np.array([1.0, -1.0, -1.0, 1.0])
 #: Cells per axis of the coarse upper-bound table (pruning only; any value stays exact).
 _CELLS = 64
 
@@ -74,18 +74,9 @@ def _walk_lines(order, xs, bound, k, rx0, rx1, half_w, yb, ysig, yreq, ys, best)
     return best, best_x, best_y, evaluations
 
 
-def _ramp_points(low, high, half):
-    """Sorted ramp points (4n,) of the overlap length on one axis, with signs and requests."""
-    points = np.column_stack([low - half, low + half, high - half, high + half]).ravel()
-    signs = np.tile(_SIGNS, low.size)
-    owner = np.repeat(np.arange(low.size), 4)
-    order = np.argsort(points, kind="stable")
-    return points[order], signs[order], owner[order]
-
-
 def _line_bounds(xs, k_height, rx0, rx1, half_w):
     """U(x) = Σ_i k_height_i · ox_i(x) at every x in xs, by one sorted prefix sum."""
-    points, signs, owner = _ramp_points(rx0, rx1, half_w)
+    points, signs, owner = ramp_points(rx0, rx1, half_w)
     weight = k_height[owner] * signs
     slope = np.concatenate([[0.0], np.cumsum(weight)])
     offset = np.concatenate([[0.0], np.cumsum(weight * points)])
@@ -93,58 +84,19 @@ def _line_bounds(xs, k_height, rx0, rx1, half_w):
     return np.maximum(xs * slope[at] - offset[at], 0.0)
 
 
-@njit(cache=True, nogil=True)
-def _max_overlap(lo, hi, r0, r1, half):
-    """Max over centres in [lo, hi] of the overlap length of a frame of half-extent ``half``
-    with [r0, r1]: the trapezoid's top when the interval meets it, else the nearer end."""
-    top_lo, top_hi = min(r0 + half, r1 - half), max(r0 + half, r1 - half)
-    if lo <= top_hi and hi >= top_lo:
-        return min(2.0 * half, r1 - r0)
-    x = hi if hi < top_lo else lo
-    return max(min(x + half, r1) - max(x - half, r0), 0.0)
-
-
-@njit(cache=True, nogil=True)
-def _cell_bounds(x_lo, x_hi, rx0, rx1, half_w, y_lo, y_hi, ry0, ry1, half_h, k):
-    """cell[p, q] = Σ_i k_i · max_{x ∈ strip p} ox_i · max_{y ∈ strip q} oy_i  (≥ any value
-    of a frame centred in the cell); only the cells a request reaches are touched."""
-    cell = np.zeros((x_lo.size, y_lo.size))
-    mx, my = np.empty(x_lo.size), np.empty(y_lo.size)
-    for i in range(k.size):
-        if k[i] == 0.0:
-            continue
-        for p in range(x_lo.size):
-            mx[p] = k[i] * _max_overlap(x_lo[p], x_hi[p], rx0[i], rx1[i], half_w)
-        for q in range(y_lo.size):
-            my[q] = _max_overlap(y_lo[q], y_hi[q], ry0[i], ry1[i], half_h)
-        for p in range(x_lo.size):
-            if mx[p] > 0.0:
-                for q in range(y_lo.size):
-                    cell[p, q] += mx[p] * my[q]
-    return cell
-
-
-def _strips(values: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Split sorted ``values`` into ≤ count runs: (strip of each value, run lows, run highs)."""
-    label = (np.arange(values.size) * count) // values.size
-    first = np.diff(label, prepend=-1) != 0
-    starts = np.flatnonzero(first)
-    ends = np.append(starts[1:], values.size) - 1
-    return np.cumsum(first) - 1, values[starts], values[ends]
-
-
 def _cells(requests, camera, z, k, origin):
     """First stage of a zoom level: candidates and the cell bounds (coordinates relative to
     origin). Centres are cut into ≤ 64 × 64 cells and cell (p, q) gets
-    Σ_i k_i · max_p ox_i · max_q oy_i (`_cell_bounds`); its maximum bounds the whole level."""
+    Σ_i k_i · max_p ox_i · max_q oy_i (`plateau_bounds.cell_bounds`); its maximum bounds the
+    whole level."""
     xs, ys = candidate_axes(requests, camera, z)
     half_w, half_h = 0.5 * camera.aspect[0] * z, 0.5 * camera.aspect[1] * z
     rx0, rx1 = requests.x0 - origin[0], requests.x1 - origin[0]
     ry0, ry1 = requests.y0 - origin[1], requests.y1 - origin[1]
     xs, ys = xs - origin[0], ys - origin[1]
-    strip, x_lo, x_hi = _strips(xs, _CELLS)
-    _, y_lo, y_hi = _strips(ys, _CELLS)
-    cell = _cell_bounds(x_lo, x_hi, rx0, rx1, half_w, y_lo, y_hi, ry0, ry1, half_h, k)
+    strip, x_lo, x_hi = strips(xs, _CELLS)
+    _, y_lo, y_hi = strips(ys, _CELLS)
+    cell = cell_bounds(x_lo, x_hi, rx0, rx1, half_w, y_lo, y_hi, ry0, ry1, half_h, k)
     return dict(xs=xs, ys=ys, k=k, rx0=rx0, rx1=rx1, ry0=ry0, ry1=ry1, half_w=half_w,
                 half_h=half_h, strip_bound=cell.max(axis=1)[strip])
 
@@ -156,7 +108,7 @@ def _lines(level):
     bound = _line_bounds(level["xs"], level["k"] * height, level["rx0"], level["rx1"],
                          level["half_w"])
     bound = np.minimum(bound, level["strip_bound"])
-    yb, ysig, yreq = _ramp_points(level["ry0"], level["ry1"], level["half_h"])
+    yb, ysig, yreq = ramp_points(level["ry0"], level["ry1"], level["half_h"])
     return dict(order=np.argsort(-bound, kind="stable"), xs=level["xs"], bound=bound,
                 k=level["k"], rx0=level["rx0"], rx1=level["rx1"], half_w=level["half_w"],
                 yb=yb, ysig=ysig, yreq=yreq, ys=level["ys"])

@@ -47,9 +47,9 @@ from numba import njit
 from camplan import interrupt
 from camplan.errors import StudyError
 from camplan.frames._plateau import candidate_axes
-from camplan.frames.corners import _cell_bounds, _ramp_points, _strips
 from camplan.frames.metrics import check_metric, discount, resolution_form, total
 from camplan.frames.model import Camera, Frame, Requests, Solution
+from camplan.frames.plateau_bounds import cell_bounds, ramp_points, strips
 
 __all__ = ["METHODS", "fixed_size"]
 
@@ -199,7 +199,7 @@ def _sweep_batch(lines, ry0, ry1, half_h, k, xp, xsign, xowner, xs, xbound, best
 def _level(requests, camera, z, k, batch, prune):
     """One zoom level's sweep input (coordinates relative to the range's low corner): the
     candidate x̃'s, the batches of candidate ỹ's and the live requests' ramp points; with
-    prune, ``bound`` ≥ S on each batch (`corners._cell_bounds` on one x strip)."""
+    prune, ``bound`` ≥ S on each batch (`plateau_bounds.cell_bounds` on one x strip)."""
     origin_x, origin_y = camera.pan[0], camera.tilt[0]
     live = np.flatnonzero(k > 0)
     xs, ys = candidate_axes(requests, camera, z)
@@ -212,14 +212,14 @@ def _level(requests, camera, z, k, batch, prune):
     ends = np.minimum(starts + size, ys.size)
     level = dict(z=float(z), xs=xs, ys=ys, starts=starts, ends=ends, rx0=rx0, rx1=rx1,
                  half_w=half_w, ry0=ry0, ry1=ry1, half_h=half_h, k=k[live],
-                 ramps=_ramp_points(rx0, rx1, half_w))
+                 ramps=ramp_points(rx0, rx1, half_w))
     if prune:
-        level["bound"] = _cell_bounds(xs[:1], xs[-1:], *_cell_inputs(level))[0]
+        level["bound"] = cell_bounds(xs[:1], xs[-1:], *_cell_inputs(level))[0]
     return level
 
 
 def _cell_inputs(level):
-    """Everything of `corners._cell_bounds` but the x strips: requests and batch strips."""
+    """Everything of `plateau_bounds.cell_bounds` but the x strips: requests and batch strips."""
     return (level["rx0"], level["rx1"], level["half_w"], level["ys"][level["starts"]],
             level["ys"][level["ends"] - 1], level["ry0"], level["ry1"], level["half_h"],
             level["k"])
@@ -232,7 +232,7 @@ def fixed_size(requests: Requests, camera: Camera, *, metric: str = "giom", b: f
 
     batch: lines per batch (default ⌈√(number of candidate ỹ)⌉, the paper's k = ⌈√n⌉).
     prune: visit levels in decreasing bound and, in a level, batches in decreasing bound
-    (`corners._cell_bounds` on ≤ 16 x strips × the batches); skip those, and the queries of x
+    (`plateau_bounds.cell_bounds` on ≤ 16 x strips × the batches); skip those, and the queries of x
     strips, that cannot beat the best value found — exact either way; False sweeps every
     batch of every level, as 002 does.
     ``evaluations`` counts the extreme-point queries (candidate x̃ × batches × levels).
@@ -262,8 +262,8 @@ def fixed_size(requests: Requests, camera: Camera, *, metric: str = "giom", b: f
             if level["bound"].max() <= best:
                 break
             # only now the finer table: x strips × batches, for this level that can still win
-            strip, x_lo, x_hi = _strips(level["xs"], _X_STRIPS)
-            cell = _cell_bounds(x_lo, x_hi, *_cell_inputs(level))
+            strip, x_lo, x_hi = strips(level["xs"], _X_STRIPS)
+            cell = cell_bounds(x_lo, x_hi, *_cell_inputs(level))
             bounds = cell.max(axis=0)
             order = np.argsort(-bounds, kind="stable")
         for q in order:
