@@ -352,3 +352,21 @@ def test_approximations_refuse_what_they_cannot_bound(call, field):
     with pytest.raises(StudyError) as error:
         call()
     assert error.value.field == field
+
+
+def test_p_frames_by_enumeration_on_a_zoom_range_are_exact_or_refused():
+    # multi_exact is exact (guarantee 0) where its single-frame solver vc-ic-ds is: iom, whose
+    # resolution exponent is 2 whatever b says, and giom/crr with an integer b or inf. For a
+    # non-integer b neither seed has an exact method, and it refuses instead of answering.
+    camera = Camera(pan=(0.0, 40.0), tilt=(0.0, 30.0), zoom=(2.0, 8.0))
+    requests = generate(5, camera, 1)
+    iom = multi_exact(requests, camera, 2, metric="iom", b=1.5)
+    assert iom.guarantee == 0.0 and iom.relative_to == "frames"
+    assert iom.value == multi_exact(requests, camera, 2, metric="iom", b=1.0).value
+    lattice_frames = multi_lattice(requests, camera, 2, metric="iom", b=1.5, epsilon=0.35)
+    assert iom.value >= lattice_frames.value - SLACK * max(1.0, iom.value)
+    assert multi_exact(requests, camera, 2, metric="giom", b=float("inf")).guarantee == 0.0
+    for metric in ("giom", "crr"):
+        with pytest.raises(StudyError) as error:
+            multi_exact(requests, camera, 2, metric=metric, b=1.5)
+        assert error.value.field == "b"

@@ -103,7 +103,16 @@ def _exact_single(camera: Camera) -> str:
 
 def multi_exact(requests: Requests, camera: Camera, p: int, *, metric: str = "giom",
                 b: float = 1.0, weights: np.ndarray | None = None) -> MultiSolution:
-    """The optimal p frames by enumerating request partitions (n ≤ MAX_EXACT_N)."""
+    """The optimal p frames by enumerating request partitions (n ≤ MAX_EXACT_N).
+
+    The guarantee is 0 (exact) whenever it returns: the optimum's assignment of requests to
+    their best frames is one of the partitions enumerated, and each group is solved by an exact
+    single-frame method. On a zoom range that is vc-ic-ds, exact for iom (its resolution
+    exponent is 2, whatever ``b`` says) and for giom/crr with an integer b or inf (000 Lemma 8:
+    then z^(b+1)·s'(z) is a polynomial); for any other b it raises (field ``b``) — neither seed
+    gives an exact method there, nor anything on p-frame exactness (000 §7.2 and 001 §6 leave
+    p frames to future work).
+    """
     from camplan.frames.api import methods
 
     p = _check_p(p)
