@@ -52,6 +52,38 @@ DISSERTATION_ETA = {11: (0.9205, 0.9245), 10: (0.9170, 0.9199), 9: (0.9029, 0.89
                     8: (0.8981, 0.8761)}
 
 
+def _span(values: list[float]) -> str:
+    low, high = min(values), max(values)
+    return f"{low:.1f} %" if f"{low:.1f}" == f"{high:.1f}" else f"{low:.1f}–{high:.1f} %"
+
+
+def lp_bound_text(runs: list[tuple[int, bool, float, float, float]]) -> str:
+    """How far the LP bound lies above the optimum, from (m, proven, LP bound, bip objective,
+    bip bound) per camera count. Where bip stopped at its limit the optimum is only bracketed
+    by its incumbent and its bound, so the LP's excess over the optimum is too."""
+    def excess(bound: float, over: float) -> float:
+        return 100 * (bound - over) / over
+
+    proven = [excess(lp, objective) for _, ok, lp, objective, _ in runs if ok]
+    open_runs = [run for run in runs if not run[1]]
+    parts = []
+    if proven and not open_runs and max(proven) < 0.05:
+        return "The LP bound equals the optimum, so the proof is at the root."
+    if proven:
+        counts = ", ".join(str(m) for m, ok, *_ in runs if ok)
+        parts.append(f"Where bip proved the optimum (m = {counts}) the LP bound lies "
+                     f"{_span(proven)} above it.")
+    if open_runs:
+        counts = ", ".join(str(run[0]) for run in open_runs)
+        high = [excess(lp, objective) for _, _, lp, objective, _ in open_runs]
+        low = [excess(lp, bound) for _, _, lp, _, bound in open_runs]
+        parts.append(f"Where bip stopped at its limit (m = {counts}) the optimum is unknown: "
+                     f"the LP bound lies {_span(high)} above bip's incumbent and "
+                     f"{_span(low)} above bip's bound, and its excess over the optimum is "
+                     "between the two.")
+    return " ".join(parts)
+
+
 def dissertation_grid_section(study: Study, time_limit: float, samples: int, title: str,
                               closing: str, layout: str) -> tuple[str, bool]:
     """Table 3.2 on Algorithm 1's third target grid (the dissertation's Fig. 3.6c) laid by
@@ -74,7 +106,8 @@ def dissertation_grid_section(study: Study, time_limit: float, samples: int, tit
         annealing = solve(problem, "annealing", seed=0)
         proven += exact.status == "optimal"
         slowest = max(slowest, exact.seconds)
-        lp_gaps.append(100 * (relaxed.bound - exact.objective) / exact.objective)
+        lp_gaps.append((m, exact.status == "optimal", relaxed.bound, exact.objective,
+                        exact.bound))
         paper, paper_eta = DISSERTATION[m], DISSERTATION_ETA[m]
         etas = eta(exact), eta(greedy)
         deviations["fraction"] += [abs(exact.objective / total - paper[0]),
@@ -92,9 +125,7 @@ def dissertation_grid_section(study: Study, time_limit: float, samples: int, tit
     header = ["m", "bip: fraction", "bound", "s", "nodes", "η bip (dissertation)", "LP bound",
               "greedy", "η greedy (dissertation)", "annealing", "dissertation lp_solve",
               "lp_solve s", "dissertation greedy"]
-    lp_text = ("The LP bound equals the optimum, so the proof is at the root." if
-               max(lp_gaps) < 0.05 else
-               f"The LP bound lies {min(lp_gaps):.1f}–{max(lp_gaps):.1f} % above the optimum.")
+    lp_text = lp_bound_text(lp_gaps)
     agreement = (f"Against the dissertation, the covered fractions (bip and greedy) differ by "
                  f"at most {100 * max(deviations['fraction']):.1f} points and η by at most "
                  f"{100 * max(deviations['η']):.1f} points.")
