@@ -366,6 +366,9 @@ def test_p_frames_by_enumeration_on_a_zoom_range_are_exact_or_refused():
     lattice_frames = multi_lattice(requests, camera, 2, metric="iom", b=1.5, epsilon=0.35)
     assert iom.value >= lattice_frames.value - SLACK * max(1.0, iom.value)
     assert multi_exact(requests, camera, 2, metric="giom", b=float("inf")).guarantee == 0.0
+    # auto follows the single-frame rule: exact for b = inf too, the lattice for b = 1.5
+    assert select_frames(requests, camera, 2, b=float("inf")).method == "exact"
+    assert select_frames(requests, camera, 2, b=1.5).method == "lattice"
     for metric in ("giom", "crr"):
         with pytest.raises(StudyError) as error:
             multi_exact(requests, camera, 2, metric=metric, b=1.5)

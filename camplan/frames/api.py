@@ -24,7 +24,7 @@ from camplan.errors import StudyError
 from camplan.frames.metrics import check_metric, check_weights, satisfaction
 from camplan.frames.model import Camera, Frame, Requests
 
-__all__ = ["DEFAULT_EPSILON", "FrameResult", "choose_method", "methods", "select"]
+__all__ = ["DEFAULT_EPSILON", "FrameResult", "choose_method", "exact_method", "methods", "select"]
 
 #: modules that define frame-selection algorithms (one ``METHODS`` dict each)
 ALGORITHM_MODULES = ("brute", "grid", "corners", "zoom", "fixed_size", "lattice", "sweep")
@@ -75,8 +75,9 @@ def takes_epsilon(function: Callable) -> bool:
     return "epsilon" in inspect.signature(function).parameters
 
 
-def _exact_method(camera: Camera, metric: str, b: float) -> str | None:
-    """The fastest exact method for this zoom kind and metric, if there is one."""
+def exact_method(camera: Camera, metric: str, b: float) -> str | None:
+    """The fastest exact single-frame method for this zoom kind, metric and b, if there is one
+    (the rule `select` and `select_frames` both follow)."""
     if camera.discrete:
         return "brute-corners" if metric == "iou" else "corners"
     if metric != "iou" and (math.isinf(b) or float(b).is_integer()):
@@ -97,7 +98,7 @@ def choose_method(camera: Camera, n: int, epsilon: float | None, metric: str = "
     n ≤ EXACT_CONTINUOUS_N, else "lattice" (FBS evaluation) at DEFAULT_EPSILON; ε > 0 the
     lattice with that guarantee.
     """
-    exact = _exact_method(camera, metric, b)
+    exact = exact_method(camera, metric, b)
     if camera.discrete:
         return "fixed-size" if exact == "corners" and n >= FIXED_SIZE_N else exact
     if epsilon == 0:

@@ -379,12 +379,15 @@ def select_frames(requests: Requests, camera: Camera, p: int, metric: str = "gio
 
     method: "exact" (n ≤ MAX_EXACT_N), "greedy", "lattice" (zoom range only) or "auto" (exact
     up to MAX_EXACT_N requests where the single-frame solver is exact — zoom levels, or a zoom
-    range with an integer b and not IoU — else lattice for a range, greedy for levels);
+    range with an integer b or inf and not IoU, `api.exact_method` — else lattice for a range,
+    greedy for levels);
     epsilon: the candidate lattice's ε (default 0.1), ignored by "exact".
     """
+    from camplan.frames.api import exact_method
+
     b = check_metric(metric, b)
     if method == "auto":  # the enumeration is exact where its single-frame solver is
-        exact = camera.discrete or (metric != "iou" and float(b).is_integer())
+        exact = exact_method(camera, metric, b) is not None
         method = ("exact" if exact and len(requests) <= MAX_EXACT_N
                   else "greedy" if camera.discrete else "lattice")
     if method not in P_METHODS:
