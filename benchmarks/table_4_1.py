@@ -11,11 +11,12 @@ Proving the BIP optimum takes minutes to hours here, so BIP results are cached i
 ``results/table_4_1_bip.json``, keyed by a digest of the problem (matrix, weights, groups, k,
 m): a changed environment or discretization is solved again. ``--rerun-bip`` ignores the
 cache; ``--bip-time-limit`` caps each BIP run (an unproven run reports its gap). The cache
-file is tracked by git (not ignored), so a committed cache travels with a clone; without one
-(a fresh clone before anyone committed it) the first run solves every BIP, and complex2 —
-never proven here — runs to the limit (default 7200 s), so the first run takes more than two
-hours unless ``--bip-time-limit`` is lowered. Later runs read the cache and take about a
-minute.
+file is not ignored by git, so a committed cache would travel with a clone, but none has been
+committed so far: a fresh clone's first run solves all 12 BIPs. From the seconds in the
+committed ``results/table_4_1.md`` (complex1 328 s, square m = 2–8 3,481 s in all) and
+complex2, never proven here, running to the limit (default 7200 s), that is over three hours
+unless ``--bip-time-limit`` is lowered. Runs that find every BIP in the cache spend the rest:
+136 s at a load of 6–8 on 2 cores (148 s in all with ``--bip-time-limit 1``, 2026-12-15).
 
     python benchmarks/table_4_1.py               # everything (see the cache note above)
     python benchmarks/table_4_1.py --seeds 3 --no-square
