@@ -103,7 +103,16 @@ def _exact_single(camera: Camera) -> str:
 
 def multi_exact(requests: Requests, camera: Camera, p: int, *, metric: str = "giom",
                 b: float = 1.0, weights: np.ndarray | None = None) -> MultiSolution:
-    """The optimal p frames by enumerating request partitions (n ≤ MAX_EXACT_N)."""
+    """The optimal p frames by enumerating request partitions (n ≤ MAX_EXACT_N).
+
+    The guarantee is 0 (exact) whenever it returns: the optimum's assignment of requests to
+    their best frames is one of the partitions enumerated, and each group is solved by an exact
+    single-frame method. On a zoom range that is vc-ic-ds, exact for iom (its resolution
+    exponent is 2, whatever ``b`` says) and for giom/crr with an integer b or inf (000 Lemma 8:
+    then z^(b+1)·s'(z) is a polynomial); for any other b it raises (field ``b``) — neither seed
+    gives an exact method there, nor anything on p-frame exactness (000 §7.2 and 001 §6 leave
+    p frames to future work).
+    """
     from camplan.frames.api import methods
 
     p = _check_p(p)
@@ -370,12 +379,15 @@ def select_frames(requests: Requests, camera: Camera, p: int, metric: str = "gio
 
     method: "exact" (n ≤ MAX_EXACT_N), "greedy", "lattice" (zoom range only) or "auto" (exact
     up to MAX_EXACT_N requests where the single-frame solver is exact — zoom levels, or a zoom
-    range with an integer b and not IoU — else lattice for a range, greedy for levels);
+    range with an integer b or inf and not IoU, `api.exact_method` — else lattice for a range,
+    greedy for levels);
     epsilon: the candidate lattice's ε (default 0.1), ignored by "exact".
     """
+    from camplan.frames.api import exact_method
+
     b = check_metric(metric, b)
     if method == "auto":  # the enumeration is exact where its single-frame solver is
-        exact = camera.discrete or (metric != "iou" and float(b).is_integer())
+        exact = exact_method(camera, metric, b) is not None
         method = ("exact" if exact and len(requests) <= MAX_EXACT_N
                   else "greedy" if camera.discrete else "lattice")
     if method not in P_METHODS:
