@@ -43,8 +43,9 @@ from _report import ENVIRONMENTS, markdown_table, write_result
 BIG_LIMIT = "500MB"
 #: Pairs per tile of the out-of-core run (small tiles keep each worker's peak low).
 BIG_TILE_PAIRS = 1 << 21
-#: the district the solvers run on (plain greedy, the reference, takes minutes beyond it)
-SOLVER_BLOCKS = 10
+#: the district the solvers run on: the largest (plain greedy, which picks what lazy greedy
+#: picks, is left to benchmarks/scale_solvers.py: it takes minutes beyond 10 × 10)
+SOLVER_BLOCKS = 20
 MODES = {"threads-1": "1 thread", "threads-2": "2 threads", "dask-2": "2 Dask workers",
          "dask-2-shards": "2 Dask workers, shards"}
 
@@ -112,21 +113,58 @@ def run_one(study_path: str, mode: str, solve: bool = False) -> dict:
     return out
 
 
-SOLVER_RUNS = {"lazy greedy": ("greedy", {}), "plain greedy": ("greedy", {"lazy": False}),
-               "stochastic greedy ε = 0.01": ("stochastic-greedy", {"epsilon": 0.01}),
-               "stochastic greedy ε = 0.1": ("stochastic-greedy", {"epsilon": 0.1}),
-               "randgreedi, 2 parts": ("randgreedi", {"parts": 2})}
+#: ε of the stochastic-greedy sweep, and the seeds each runs with.
+EPSILONS = (0.5, 0.2, 0.1, 0.05, 0.01, 0.001)
+SEEDS = (0, 1, 2)
+#: the dense instance of ``benchmarks/scale_solvers.py`` where lazy greedy re-evaluates most
+DENSE_SPACING, DENSE_K, DENSE_CAMERAS = 0.3, 3, 256
 
 
 def _solvers(problem) -> dict:
+    """Lazy greedy, stochastic greedy (lazy in the sample) over :data:`EPSILONS` ×
+    :data:`SEEDS`, and randgreedi on 2 parts: objective, gain evaluations, the distinct
+    candidates evaluated (lazy greedy's first pass evaluates every eligible one), seconds."""
     from camplan.solvers import solve
 
-    out = {}
-    for label, (solver, options) in SOLVER_RUNS.items():
-        result = solve(problem, solver, seed=0, **options)
-        out[label] = {"objective": result.objective, "seconds": result.seconds,
-                      "evaluations": result.info.get("evaluations")}
+    def one(solver: str, seed: int, **options) -> dict:
+        result = solve(problem, solver, seed=seed, **options)
+        return {"objective": result.objective, "seconds": result.seconds,
+                "evaluations": result.info.get("evaluations"),
+                "distinct": result.info.get("distinct_evaluated")}
+
+    lazy = one("greedy", 0)
+    lazy["distinct"] = problem.n_candidates
+    out = {"n": problem.n_candidates, "m": problem.cameras, "k": problem.k,
+           "problem": repr(problem), "lazy greedy": [lazy]}
+    for epsilon in EPSILONS:
+        out[f"stochastic greedy ε = {epsilon:g}"] = [
+            one("stochastic-greedy", seed, epsilon=epsilon) for seed in SEEDS]
+    out["randgreedi, 2 parts"] = [one("randgreedi", seed, parts=2) for seed in SEEDS]
     return out
+
+
+def run_dense() -> dict:
+    """The solver sweep on dense room10 (:data:`DENSE_SPACING` m grid, k = DENSE_K,
+    m = DENSE_CAMERAS), in this (fresh) process."""
+    study = _dense_study(DENSE_SPACING)
+    out = _solvers(study.problem(study.visibility(progress=False), k=DENSE_K,
+                                 cameras=DENSE_CAMERAS))
+    return out
+
+
+def _dense_study(spacing: float):
+    """room10 with the dense visibility benchmark's cameras and a ``spacing`` m target grid."""
+    import camplan
+    from camplan.study import Study
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from visibility import dense_room10
+
+    spec = dense_room10(camplan.load_study(ENVIRONMENTS / "room10.yaml").spec)
+    sampling = spec.targets.sampling.model_copy(update={"spacing": spacing})
+    spec = spec.model_copy(update={"targets": spec.targets.model_copy(
+        update={"sampling": sampling})})
+    return Study.from_spec(spec, ENVIRONMENTS, name=f"room10-dense-{spacing:g}")
 
 
 def run_big(spacing: float) -> dict:
@@ -134,21 +172,11 @@ def run_big(spacing: float) -> dict:
     built through shards on a 2-worker cluster, then solved by greedy and stochastic greedy
     out of core, reading the shards block by block (never assembling the CSR)."""
 
-    import camplan
     from camplan.solvers import solve
-    from camplan.study import Study
     from camplan.visibility import visibility_matrix
     from camplan.visibility.cluster import client_from_options
 
-    sys.path.insert(0, str(Path(__file__).parent))
-    from visibility import dense_room10
-
-    coarse = camplan.load_study(ENVIRONMENTS / "room10.yaml")
-    spec = dense_room10(coarse.spec)
-    sampling = spec.targets.sampling.model_copy(update={"spacing": spacing})
-    spec = spec.model_copy(update={"targets": spec.targets.model_copy(
-        update={"sampling": sampling})})
-    study = Study.from_spec(spec, ENVIRONMENTS, name="room10-big")
+    study = _dense_study(spacing)
     env, cands, targets = study.environment, study.candidates, study.targets
     out: dict = {"candidates": len(cands), "targets": len(targets),
                  "pairs": len(cands) * len(targets), "memory_limit": BIG_LIMIT}
@@ -344,15 +372,60 @@ def extrapolation(largest: dict, dask: dict) -> str:
 
 
 def _solver_table(runs: dict) -> str:
-    lazy = runs["lazy greedy"]
-    rows = [[label, r["objective"], f"{r['objective'] / lazy['objective']:.4f}",
-             r["evaluations"] if r["evaluations"] is not None else "—",
-             f"{lazy['evaluations'] / r['evaluations']:.2f}" if r["evaluations"] else "—",
-             f"{r['seconds']:.3f}"] for label, r in runs.items()]
-    return ("FIX, k = 1, ten cameras per block, seed 0. Gain evaluations count single-candidate "
-            "gains (randgreedi's are not counted).\n\n"
-            + markdown_table(["solver", "objective", "÷ lazy greedy", "gain evaluations",
-                              "lazy's evaluations ÷ these", "seconds"], rows))
+    """The sweep of :func:`_solvers` as a table: means over the seeds, the worst ratio, and
+    the (1 − ε)·n candidates that s = (n/m)·ln(1/ε) draws over m steps reach on average."""
+    n, lazy = runs["n"], runs["lazy greedy"][0]
+    rows, close = [], []
+    for label, values in runs.items():
+        if not isinstance(values, list):
+            continue
+        ratios = [v["objective"] / lazy["objective"] for v in values]
+        evaluations = sum(v["evaluations"] for v in values) / len(values)
+        known = [v["distinct"] for v in values if v["distinct"] is not None]
+        distinct = sum(known) / len(known) if known else None
+        epsilon = float(label.split("= ")[1]) if label.startswith("stochastic") else None
+        predicted = f"{(1 - epsilon) * n:,.0f}" if epsilon is not None else "—"
+        most = (f"{lazy['evaluations'] / distinct:.2f}" if epsilon is not None else "—")
+        rows.append([label, len(values), f"{sum(ratios) / len(ratios):.4f}",
+                     f"{min(ratios):.4f}", f"{evaluations:,.0f}",
+                     "—" if distinct is None else f"{distinct:,.0f}",
+                     predicted, f"{lazy['evaluations'] / evaluations:.2f}", most,
+                     f"{sum(v['seconds'] for v in values) / len(values):.3f}"])
+        if epsilon is not None and min(ratios) >= 0.99:
+            close.append((evaluations, label))
+    table = markdown_table(["solver", "seeds", "objective ÷ lazy greedy (mean)", "(worst)",
+                            "gain evaluations (mean)", "distinct candidates evaluated",
+                            "(1 − ε)·n", "lazy's evaluations ÷ these",
+                            "lazy's evaluations ÷ distinct", "seconds (mean)"], rows)
+    text = (f"`{runs['problem']}`. Lazy greedy evaluated {lazy['evaluations']:,} gains, "
+            f"{lazy['evaluations'] / n:.2f} per candidate (n = {n:,}, m = {runs['m']:,}). ")
+    if close:
+        evaluations, label = min(close)
+        text += (f"Fewest evaluations within 1 % of lazy greedy on every seed: *{label}*, "
+                 f"{lazy['evaluations'] / evaluations:.2f}× fewer than lazy greedy.")
+    else:
+        text += "No stochastic run came within 1 % of lazy greedy on every seed."
+    return table + "\n\n" + text
+
+
+SOLVER_TEXT = (
+    "Stochastic greedy here evaluates lazily inside each sample (the same placement as "
+    "evaluating the whole sample, fewer evaluations; `benchmarks/scale_solvers.py` shows both). "
+    "Seeds 0, 1, 2 for the randomised solvers; gain evaluations count single-candidate gains "
+    "alike for every solver (randgreedi: its parts' and its union's greedy runs together). "
+    "Why the evaluations cannot fall far: each of the m steps draws s = ⌈(n/m)·ln(1/ε)⌉ "
+    "candidates, so a candidate escapes all m draws with probability about (1 − s/n)^m ≈ "
+    "e^(−ln(1/ε)) = ε, and about (1 − ε)·n distinct candidates are drawn (fewer where "
+    "location groups take candidates out of the pool as cameras are placed). Every drawn "
+    "candidate is evaluated at least once (its bound starts at +∞), so stochastic greedy "
+    "needs at least as many evaluations as distinct candidates, and lazy greedy's "
+    "evaluations ÷ the distinct candidates is the most it could save (last column). "
+    "Lazy greedy needs its first pass (n) plus its "
+    "re-evaluations: where those are few (cameras that see small neighbourhoods, as in the "
+    "district), 5× fewer evaluations needs an ε at which the objective has fallen well below "
+    "99 % of lazy greedy's; where each addition lowers many gains (dense room10, every camera "
+    "sees much of the room), lazy greedy re-evaluates many candidates per step and the room "
+    "is there.")
 
 
 def _big_text(big: dict) -> str:
@@ -388,6 +461,7 @@ def main() -> None:
     parser.add_argument("--solve", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--one", nargs=2, metavar=("STUDY", "MODE"), help=argparse.SUPPRESS)
     parser.add_argument("--big", type=float, help=argparse.SUPPRESS)
+    parser.add_argument("--dense", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--big-spacing", type=float, default=0.09,
                         help="target grid (m) of the out-of-core room10 run (0: skip it)")
     args = parser.parse_args()
@@ -396,6 +470,9 @@ def main() -> None:
         return
     if args.big:
         print(json.dumps(run_big(args.big)))
+        return
+    if args.dense:
+        print(json.dumps(run_dense()))
         return
     sizes = (1, 2) if args.quick else tuple(int(b) for b in args.sizes.split(","))
     solver_blocks = min(sizes, key=lambda b: abs(b - SOLVER_BLOCKS))
@@ -418,6 +495,11 @@ def main() -> None:
                              f"{r['phases']['tiles'] / max(r['tiles'], 1):.3f}",
                              r["digest"] == base["digest"]])
                 print(rows[-1], flush=True)
+        dense_load = os.getloadavg()[0]
+        dense = json.loads(subprocess.run([sys.executable, __file__, "--dense"],
+                                          capture_output=True, text=True, check=True)
+                           .stdout.strip().splitlines()[-1])
+        print("dense solvers done", flush=True)
         big = None
         if args.big_spacing > 0:
             load = os.getloadavg()[0]
@@ -457,8 +539,15 @@ def main() -> None:
         "before the build, which then broadcasts it again. Worker CPU beyond the tasks' CPU is "
         "Dask's own work (unpickling the context, serialising blocks, heartbeats); on a loaded "
         "machine the wall times of both workers stretch most.",
-        f"## Solvers on the {solver_blocks}×{solver_blocks} district",
+        f"## Stochastic greedy against lazy greedy: the {solver_blocks}×{solver_blocks} "
+        "district and dense room10",
+        SOLVER_TEXT,
+        f"### {solver_blocks}×{solver_blocks} district, FIX, k = 1, ten cameras per block "
+        f"(load avg {by_size[solver_blocks]['threads-1']['load']:.1f})",
         _solver_table(by_size[solver_blocks]["threads-1"]["solvers"]),
+        f"### Dense room10, {DENSE_SPACING} m target grid × 16 orientations, k = {DENSE_K}, "
+        f"m = {DENSE_CAMERAS} (load avg {dense_load:.1f})",
+        _solver_table(dense),
         *([] if big is None else ["## A matrix larger than the workers' memory limit",
                                   _big_text(big)]),
         "## Extrapolation to 10^5 candidates × 10^7 targets on 100 workers",

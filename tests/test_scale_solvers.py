@@ -86,6 +86,10 @@ def test_lazy_evaluation_in_the_samples_keeps_the_placement_with_fewer_evaluatio
         np.testing.assert_array_equal(lazy.chosen, plain.chosen)
         assert lazy.info["evaluations"] < plain.info["evaluations"]
         assert lazy.info["entries"] < plain.info["entries"]
+        # every drawn candidate is evaluated once at least (its bound starts at +inf), lazily
+        # or not: the evaluations cannot fall below the candidates drawn
+        assert lazy.info["distinct_evaluated"] == plain.info["distinct_evaluated"]
+        assert lazy.info["distinct_evaluated"] <= lazy.info["evaluations"]
 
 
 @pytest.mark.parametrize(("solver", "options"), [

@@ -69,8 +69,9 @@ class StochasticGreedy(Solver):
     lazy:
         Lazy evaluation inside each sample (default): the same placement, fewer evaluations.
 
-    ``info``: ``evaluations`` (single-candidate gain evaluations), ``entries`` (non-zeros
-    they read), ``blocks_read`` (out of core), ``sample_size``, ``order``.
+    ``info``: ``evaluations`` (single-candidate gain evaluations), ``distinct_evaluated``
+    (candidates whose gain was computed at least once), ``entries`` (non-zeros they read),
+    ``blocks_read`` (out of core), ``sample_size``, ``order``.
     """
 
     name = "stochastic-greedy"
@@ -121,7 +122,8 @@ class StochasticGreedy(Solver):
             trace.append((clock.elapsed(), state.covered - model.penalty * packing.n_chosen,
                           None))
         info: dict[str, Any] = {**reader.work, "sample_size": size, "order": order,
-                                "lazy": self.lazy}
+                                "lazy": self.lazy,
+                                "distinct_evaluated": int(np.isfinite(bound).sum())}
         message = "" if status == "feasible" else "stopped before the greedy finished"
         return self.finish(problem, clock, np.array(sorted(order), np.int64), status=status,
                            trace=trace, message=message, info=info)
