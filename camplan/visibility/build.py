@@ -14,6 +14,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from camplan import interrupt
 from camplan.cameras import CandidateTable
 from camplan.environment import Environment
@@ -54,19 +56,29 @@ def default_workers() -> int:
 
 
 def _plan(context: BuildContext, n: int, m: int, workers: int, on_cluster: bool,
-          tile_pairs: int | None, chunk_size: int | None) -> list[Tile]:
-    """The build's tiles: by estimated work (the default), or by pairs when ``tile_pairs``
-    or ``chunk_size`` is given; never more than :data:`MAX_TILES`."""
+          tile_pairs: int | None, chunk_size: int | None) -> tuple[list[Tile], np.ndarray]:
+    """The build's tiles and each one's estimated work: by estimated work (the default), or
+    by pairs when ``tile_pairs`` or ``chunk_size`` is given (then the work is the pairs);
+    never more than :data:`MAX_TILES` tiles."""
     if tile_pairs is not None or chunk_size is not None:
         pairs = DEFAULT_TILE_PAIRS if tile_pairs is None else tile_pairs
-        return plan_tiles(n, context.offsets, max(pairs, -(-n * m // MAX_TILES)), chunk_size)
+        tiles = plan_tiles(n, context.offsets, max(pairs, -(-n * m // MAX_TILES)), chunk_size)
+        offsets = context.offsets
+        return tiles, np.array([(t.cam_hi - t.cam_lo) * (offsets[t.pos_hi] - offsets[t.pos_lo])
+                                for t in tiles], dtype=float)
     if n == 0 or m == 0:
-        return []
+        return [], np.zeros(0)
     work, spans = estimate_work(context)
     total = float(work.sum())
     per_tile = min(DASK_TILE_WORK if on_cluster else TILE_WORK,
                    max(MIN_TILE_WORK, total / (4 * workers)))
-    return plan_by_work(work, spans, max(per_tile, total / MAX_TILES))
+    tiles = plan_by_work(work, spans, max(per_tile, total / MAX_TILES))
+    # each tile's share: a prefix sum per span, read at the tile's candidate edges
+    prefix = np.vstack([np.zeros((1, work.shape[1])), np.cumsum(work, axis=0)])
+    span_of = {span: s for s, span in enumerate(spans)}
+    lo, hi, column = (np.array(v, dtype=np.int64) for v in zip(
+        *[(t.cam_lo, t.cam_hi, span_of[t.pos_lo, t.pos_hi]) for t in tiles], strict=True))
+    return tiles, prefix[hi, column] - prefix[lo, column]
 
 
 def _caller_cpu(started: float, stats: BuildStats, tiles_here: bool) -> float:
@@ -152,7 +164,8 @@ def visibility_matrix(
     workers = default_workers() if workers is None else max(1, int(workers))
     if client is not None:
         workers = max(1, len(client.scheduler_info().get("workers", {})))
-    tiles = _plan(context, n, m, workers, client is not None, tile_pairs, chunk_size)
+    tiles, estimate = _plan(context, n, m, workers, client is not None, tile_pairs,
+                            chunk_size)
     stats = BuildStats(backend=context.backend, pairs=n * m,
                        position_pairs=n * len(context.centres))
     directory = None if shard_dir is None else Path(shard_dir)
@@ -168,7 +181,11 @@ def visibility_matrix(
     tiles_here = False
     if client is not None:
         from camplan.visibility.cluster import run_on_client
-        results, stats.workers = run_on_client(client, context, tiles, directory), workers
+        # largest estimated work first (longest-processing-time order): the last tasks to
+        # start are the smallest, so the workers finish close together
+        order = np.argsort(-estimate, kind="stable")
+        results = run_on_client(client, context, tiles, directory, order)
+        stats.workers = workers
     elif workers == 1 or len(tiles) < 2:
         results, stats.workers, tiles_here = _serial(run, tiles), 1, True
     else:

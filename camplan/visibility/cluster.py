@@ -9,7 +9,7 @@ context's hash) and returns sparse blocks, or writes them as shards.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -69,15 +69,19 @@ def _remote_tile(tile: Tile, index: int, context: BuildContext,
 
 
 def run_on_client(client: Any, context: BuildContext, tiles: list[Tile],
-                  directory: Path | None = None) -> Iterator[TileResult]:
-    """Tiles as tasks on ``client``'s cluster, results as they complete (any order: the
-    assembly does not depend on it). A stop request cancels the tasks not yet done."""
+                  directory: Path | None = None,
+                  order: Sequence[int] | None = None) -> Iterator[TileResult]:
+    """Tiles as tasks on ``client``'s cluster, submitted in ``order`` (indices into
+    ``tiles``; Dask starts tasks of one submission first come, first served), results as
+    they complete (any order: the assembly does not depend on it). Shard files are numbered
+    by the tile's index in ``tiles``. A stop request cancels the tasks not yet done."""
     from dask.distributed import as_completed
 
     if not tiles:
         return
     shared = client.scatter(context, broadcast=True, hash=False)
-    futures = client.map(_remote_tile, tiles, list(range(len(tiles))), context=shared,
+    order = list(range(len(tiles))) if order is None else [int(i) for i in order]
+    futures = client.map(_remote_tile, [tiles[i] for i in order], order, context=shared,
                          directory=None if directory is None else str(directory), pure=False)
     try:
         for future in as_completed(futures):

@@ -138,20 +138,42 @@ class BuildContext:
         self.box_lo, self.box_hi = position_boxes(self.centres)
 
     def __getstate__(self) -> dict:
-        """What travels to a worker: the mesh, cameras and the target fields the tiles read;
-        the derived arrays are recomputed there, and the targets' ``weight`` and ``region``
-        (which no tile reads) arrive as NaN and -1 without being sent."""
+        """What travels to a worker: the mesh, cameras, centres and the target fields the
+        tiles read, each per-sample field once per position when every position repeats the
+        same values (see :func:`_pack`); the derived arrays are recomputed there, and the
+        targets' ``weight`` and ``region`` (which no tile reads) arrive as NaN and -1 without
+        being sent."""
         state = {k: v for k, v in self.__dict__.items() if k not in _DERIVED}
-        targets = self.targets
-        state["targets"] = {k: v for k, v in vars(targets).items()
-                            if k not in ("weight", "region")}
+        targets, offsets = self.targets, self.offsets
+        per_position = np.diff(offsets)
+        period = int(per_position[0]) if per_position.size and (
+            per_position == per_position[0]).all() else 0
+        state["offsets"] = _pack(offsets, 0) if period == 0 else ("steps", period, offsets.size)
+        fields = {k: v for k, v in vars(targets).items()
+                  if k not in ("weight", "region", "position_index")}
+        # samples sit at their position's centre (then the centres say it all) …
+        at_centre = self.centres[targets.position_index]
+        fields["position"] = None if _bits_equal(targets.position, at_centre) else \
+            targets.position
+        for name in ("theta", "beta_start"):  # … and repeat one pattern of orientations
+            fields[name] = _pack(fields[name], period)
+        state["targets"] = fields
         return state
 
     def __setstate__(self, state: dict) -> None:
         fields = state.pop("targets")
-        m = len(fields["position"])
         self.__dict__.update(state)
-        self.targets = TargetSamples(**fields, weight=np.broadcast_to(np.nan, m),
+        self.offsets = _unpack(state["offsets"])
+        n_positions = self.offsets.size - 1
+        # position_index follows from the offsets (the samples are sorted by position)
+        index = np.repeat(np.arange(n_positions, dtype=np.int64), np.diff(self.offsets))
+        m = index.size
+        for name in ("theta", "beta_start"):
+            fields[name] = _unpack(fields[name], n_positions)
+        if fields["position"] is None:
+            fields["position"] = self.centres[index]
+        self.targets = TargetSamples(**fields, position_index=index,
+                                     weight=np.broadcast_to(np.nan, m),
                                      region=np.broadcast_to(np.int64(-1), m))
         self._derive()
 
@@ -166,6 +188,32 @@ class BuildContext:
 _DERIVED = ("half_w", "half_h", "fx", "fy", "d_min", "d_max", "theta_cos", "theta_sin",
             "view_start", "cos_limit", "box_lo", "box_hi")
 _BACKEND_CACHE: dict[str, OcclusionBackend] = {}
+
+
+def _bits_equal(a: np.ndarray, b: np.ndarray) -> bool:
+    """Same shape, dtype and bytes (NaN equal to NaN, −0.0 not equal to 0.0)."""
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def _pack(values: np.ndarray, period: int) -> tuple:
+    """``("tile", first)`` when ``values`` (1-D) is its first ``period`` entries repeated,
+    bit for bit; else ``("raw", values)``. ``("steps", step, size)`` (made by the caller) is
+    ``arange(size) * step``."""
+    if period > 0 and values.size % period == 0 and values.size:
+        rows = np.ascontiguousarray(values).view(np.uint8).reshape(values.size // period, -1)
+        if (rows == rows[0]).all():
+            return ("tile", values[:period].copy())
+    return ("raw", values)
+
+
+def _unpack(packed: tuple, repeats: int = 0) -> np.ndarray:
+    """The array :func:`_pack` packed (``repeats``: how many times a tile repeats)."""
+    kind = packed[0]
+    if kind == "tile":
+        return np.tile(packed[1], repeats)
+    if kind == "steps":
+        return np.arange(packed[2], dtype=np.int64) * packed[1]
+    return packed[1]
 _CACHE_LOCK = threading.Lock()
 
 
