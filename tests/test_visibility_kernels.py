@@ -127,6 +127,45 @@ def test_pairs_on_a_threshold_are_judged_by_the_reference():
     assert_identical(vm.matrix, reference)
 
 
+def test_boxes_just_outside_the_view_are_skipped_and_boxes_just_inside_are_not():
+    """Runs of 32 positions (one box each) at a relative offset δ beyond the image's right
+    edge (δ < 0: inside; one run behind the camera): the whole-box field-of-view cull skips
+    the runs certainly outside, never one the per-position test might accept, and the
+    matrix equals the reference's."""
+    from camplan.visibility.kernels import BOX, _outside_view, position_boxes
+    from camplan.visibility.tiles import BuildContext
+
+    room = camplan.load_study(STUDIES[0].parent / "room10.yaml")
+    kind = room.candidates.camera_types[0]
+    height = room.targets.position[0, 2]
+    camera = np.array([[0.5, 5.0, height]])
+    # turned left by half the field of view: the image's right edge looks along +x
+    yaw = np.arctan(kind.width / 2 / kind.fx)
+    candidates = CandidateTable(camera, [yaw], [0.0], [0], [0], [kind])
+    depth = np.linspace(1.0, 6.0, BOX)
+    offsets = [-1e-6, -1e-9, -1e-12, 0.0, 1e-12, 1e-9, 1e-6, 1e-3]
+    runs = [np.column_stack([0.5 + depth, 5.0 - d * depth, np.full(BOX, height)])
+            for d in offsets]
+    runs.append(np.column_stack([0.5 - depth / 10, np.full(BOX, 5.0), np.full(BOX, height)]))
+    targets = TargetSamples.product(
+        np.concatenate(runs), np.array([0.0, np.pi / 2, np.pi]), None,
+        room.targets.half_width, angle_of_view=room.targets.angle_of_view,
+        min_pixels=room.targets.min_pixels)
+    context = BuildContext(room.environment.mesh, candidates, targets, "embree", 1e-3, "binary")
+    lo, hi = position_boxes(context.centres)
+    cams = context.cameras
+    skipped = [_outside_view.py_func(*camera[0], lo[b], hi[b], cams.forward[0], cams.right[0],
+                                     cams.up[0], context.fx[0], context.fy[0],
+                                     context.half_w[0], context.half_h[0])
+               for b in range(len(runs))]
+    assert skipped == [d >= 1e-6 for d in offsets] + [True]
+    vm = visibility_matrix(room.environment, candidates, targets, backend="embree",
+                           progress=False, workers=1)
+    reference, _ = reference_matrix(room.environment, candidates, targets, backend="embree")
+    assert reference[:3 * 3 * BOX].nnz > 0  # the runs inside are seen
+    assert_identical(vm.matrix, reference)
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_stop_request_ends_the_build_between_tiles(monkeypatch, workers):
     study = camplan.load_study(STUDIES[0].parent / "lab.yaml")

@@ -43,7 +43,7 @@ from camplan.visibility.tiles import (
 TILE_WORK = 1 << 23
 #: Estimated work per Dask task: 0.1–0.3 s on one core here, so Dask's ~1 ms per task is
 #: under 1 %.
-DASK_TILE_WORK = 1 << 26
+DASK_TILE_WORK = 1 << 27
 #: Smallest default tile (estimated work), when a small build is split so every worker has
 #: about four tiles.
 MIN_TILE_WORK = 1 << 18

@@ -93,23 +93,27 @@ def _position_state(cx, cy, cz, px, py, pz, f, r, u, fx, fy, half_w, half_h, d_m
 
 
 @njit(inline="always", error_model="numpy")
-def _length_state(sx, sy, sz, theta_cos, theta_sin, half_width, cx, cy, cz, f, r, u, fx, fy,
+def _length_state(base_f, base_r, base_u, theta_cos, theta_sin, half_width, f, r, u, fx, fy,
                   min_pixels, reach):
-    """‖l'‖ > T for the target segment at S with pose (cos θ, sin θ) (tri-state); ``reach``
-    bounds both end points' distance from C (|C − S| + w)."""
+    """‖l'‖ > T for the target segment at S with pose (cos θ, sin θ) (tri-state).
+
+    ``base_f``/``base_r``/``base_u`` are (S − C)·f, ·r, ·u, shared by every orientation at
+    S; an end point S ± a (a = w·(sin θ, −cos θ, 0)) adds ± a·f etc., so each orientation
+    costs six products and two reciprocals. ``reach`` bounds both end points' distance from
+    C (|C − S| + w)."""
     ax, ay = half_width * theta_sin, half_width * -theta_cos
-    o1x, o1y, o1z = (sx + ax) - cx, (sy + ay) - cy, sz - cz
-    o2x, o2y, o2z = (sx - ax) - cx, (sy - ay) - cy, sz - cz
-    x1, y1, d1 = _project(o1x, o1y, o1z, f, r, u, fx, fy)
-    x2, y2, d2 = _project(o2x, o2y, o2z, f, r, u, fx, fy)
+    a_f, a_r, a_u = ax * f[0] + ay * f[1], ax * r[0] + ay * r[1], ax * u[0] + ay * u[1]
+    d1, d2 = base_f + a_f, base_f - a_f
     state = _both(_at_least(d1, 0.0, reach), _at_least(d2, 0.0, reach))
     if state != _PASS:
         return state
-    dx, dy = x1 - x2, y1 - y2
+    inverse1, inverse2 = 1.0 / d1, 1.0 / d2
+    dx = fx * ((base_r + a_r) * inverse1 - (base_r - a_r) * inverse2)
+    dy = fy * ((base_u + a_u) * inverse1 - (base_u - a_u) * inverse2)
     length = math.sqrt(dx * dx + dy * dy)  # hypot's care for overflow is not needed here
     # the reference's test is strict (> T); equality lies inside the undecided band anyway
     return _at_least(length, min_pixels,
-                     length + (fx + fy) * (reach / d1 + reach / d2) + min_pixels)
+                     length + (fx + fy) * reach * (inverse1 + inverse2) + min_pixels)
 
 
 @njit(inline="always", error_model="numpy")
@@ -119,6 +123,43 @@ def _beyond(cx, cy, cz, lo, hi, d_max):
     dy = max(lo[1] - cy, 0.0, cy - hi[1])
     dz = max(lo[2] - cz, 0.0, cz - hi[2])
     return math.sqrt(dx * dx + dy * dy + dz * dz) > d_max * (1.0 + 4.0 * MARGIN)
+
+
+@njit(inline="always", error_model="numpy")
+def _plane_min(n0, n1, n2, ox, oy, oz, hx, hy, hz):
+    """Smallest n · o over the box of centre offset o and half extents h."""
+    return n0 * ox + n1 * oy + n2 * oz - (abs(n0) * hx + abs(n1) * hy + abs(n2) * hz)
+
+
+@njit(inline="always", error_model="numpy")
+def _outside_view(cx, cy, cz, lo, hi, f, r, u, fx, fy, half_w, half_h):
+    """Every point of the box [lo, hi] certainly fails the field of view from camera C (by
+    far more than the kernel's undecided band): all behind the image plane, or all in front
+    of it and beyond one edge of the image.
+
+    With depth d = o·f > 0 and a = o·r, x = fx·a / d exceeds half_w exactly where
+    g = (fx·r − half_w·f)·o > 0, and x − half_w = g / d; the position test fails beyond its
+    band when g / d > MARGIN·(|x| + fx·|o| / d), which g > 2·MARGIN·fx·|o| guarantees.
+    The tests below ask twice that, with |o| bounded by R over the box (likewise for the
+    left, top and bottom edges, and −MARGIN·|o| for the depth)."""
+    hx, hy, hz = (hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, (hi[2] - lo[2]) / 2
+    ox, oy, oz = (lo[0] + hi[0]) / 2 - cx, (lo[1] + hi[1]) / 2 - cy, (lo[2] + hi[2]) / 2 - cz
+    reach = math.sqrt(ox * ox + oy * oy + oz * oz) + math.sqrt(hx * hx + hy * hy + hz * hz)
+    if reach < 1e-6:
+        return False  # positions at the camera itself are left to the per-position test
+    band = 4.0 * MARGIN * reach
+    if -_plane_min(-f[0], -f[1], -f[2], ox, oy, oz, hx, hy, hz) < -band:
+        return True  # the whole box behind the camera
+    if _plane_min(f[0], f[1], f[2], ox, oy, oz, hx, hy, hz) <= band:
+        return False  # some point near or behind the image plane: decided per position
+    for sign in (1.0, -1.0):
+        if _plane_min(sign * fx * r[0] - half_w * f[0], sign * fx * r[1] - half_w * f[1],
+                      sign * fx * r[2] - half_w * f[2], ox, oy, oz, hx, hy, hz) > band * fx:
+            return True
+        if _plane_min(sign * fy * u[0] - half_h * f[0], sign * fy * u[1] - half_h * f[1],
+                      sign * fy * u[2] - half_h * f[2], ox, oy, oz, hx, hy, hz) > band * fy:
+            return True
+    return False
 
 
 def position_boxes(centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -144,9 +185,10 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
     sample and its segment; ``unsure_cam``/``unsure_sample`` pairs for the reference to judge.
     ``view_start`` is θ − Θ/2 per sample, ``cos_limit`` cos(Θ/2) − 1e-12, ``beta_start`` NaN
     for no occluder; ``box_lo``/``box_hi`` from :func:`position_boxes` skip runs of positions
-    all beyond d_max. The outputs may be of any size: when one fills up, the kernel returns
-    the counts of the candidates before the current one and ``next_candidate`` < ``cam_hi``,
-    to be called again from there (``next_candidate == cam_lo``: the buffers must grow).
+    all beyond d_max or all outside the field of view. The outputs may be of any size: when
+    one fills up, the kernel returns the counts of the candidates before the current one and
+    ``next_candidate`` < ``cam_hi``, to be called again from there (``next_candidate ==
+    cam_lo``: the buffers must grow).
     """
     two_pi = 2.0 * np.pi
     n_seg = 0
@@ -160,9 +202,12 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
         for p in range(pos_lo, pos_hi):
             if p < far_until:
                 continue
-            if (p % BOX == 0 or p == pos_lo) and math.isfinite(d_max[c]):
+            if p % BOX == 0 or p == pos_lo:
                 box = p // BOX
-                if _beyond(cx, cy, cz, box_lo[box], box_hi[box], d_max[c]):
+                if (math.isfinite(d_max[c]) and _beyond(cx, cy, cz, box_lo[box], box_hi[box],
+                                                        d_max[c])) or _outside_view(
+                        cx, cy, cz, box_lo[box], box_hi[box], f, r, u, fx[c], fy[c],
+                        half_w[c], half_h[c]):
                     far_until = (box + 1) * BOX
                     continue
             state = _position_state(cx, cy, cz, centres[p, 0], centres[p, 1], centres[p, 2],
@@ -182,11 +227,15 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
             last_x, last_y, last_z = np.nan, np.nan, np.nan
             last_cos, last_sin, last_length = np.nan, np.nan, _FAIL
             distance, sight = 0.0, 0.0
+            base_f, base_r, base_u = 0.0, 0.0, 0.0
             for j in range(offsets[p], offsets[p + 1]):
                 sx, sy, sz = sample_position[j, 0], sample_position[j, 1], sample_position[j, 2]
                 tx, ty, tz = cx - sx, cy - sy, cz - sz
                 if sx != last_x or sy != last_y or sz != last_z:
                     distance = math.sqrt(tx * tx + ty * ty + tz * tz)
+                    base_f = -(tx * f[0] + ty * f[1] + tz * f[2])
+                    base_r = -(tx * r[0] + ty * r[1] + tz * r[2])
+                    base_u = -(tx * u[0] + ty * u[1] + tz * u[2])
                     if mutual:
                         sight = math.atan2(ty, tx)
                     last_x, last_y, last_z = sx, sy, sz
@@ -205,9 +254,9 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                     if state == _FAIL:
                         continue
                 if theta_cos[j] != last_cos or theta_sin[j] != last_sin:
-                    last_length = _length_state(sx, sy, sz, theta_cos[j], theta_sin[j],
-                                                half_width, cx, cy, cz, f, r, u, fx[c], fy[c],
-                                                min_pixels, distance + half_width)
+                    last_length = _length_state(base_f, base_r, base_u, theta_cos[j],
+                                                theta_sin[j], half_width, f, r, u, fx[c],
+                                                fy[c], min_pixels, distance + half_width)
                     last_cos, last_sin = theta_cos[j], theta_sin[j]
                 state = _both(state, last_length)
                 if state == _FAIL:
