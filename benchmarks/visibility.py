@@ -6,8 +6,9 @@ thread and on two, the previous numpy builder (``camplan.visibility.reference``)
 kernels with FCL. Reported: pairs, survivors of the cheap tests, segments cast, wall and CPU
 seconds, the occlusion queries' CPU seconds, pairs per wall second and per CPU second, the
 whole build's CPU time over the occlusion queries' CPU time, peak memory, and whether every
-matrix equals the numpy builder's bit for bit. The load average is printed with each case
-(the machine is shared). Writes ``results/visibility_benchmark.md``.
+matrix equals the numpy builder's bit for bit. Then dense room10 on a 0.07 m target grid
+(≥ 10^9 pairs), the fused kernels only, on one thread and on two. The load average is
+printed with each case (the machine is shared). Writes ``results/visibility_benchmark.md``.
 
     python benchmarks/visibility.py            # everything (the dense FCL runs take minutes)
     python benchmarks/visibility.py --quick    # coarse cases only
@@ -50,6 +51,21 @@ def dense_office(spec: StudySpec) -> StudySpec:
     sampling = spec.targets.sampling.model_copy(update={"spacing": 0.25})
     targets = spec.targets.model_copy(update={"sampling": sampling, "orientations": 24})
     return spec.model_copy(update={"mounts": mounts, "targets": targets})
+
+
+def dense_room10_billion(spec: StudySpec) -> StudySpec:
+    """:func:`dense_room10` with a 0.07 m target grid: 8× the targets, ≥ 10^9 pairs."""
+    spec = dense_room10(spec)
+    sampling = spec.targets.sampling.model_copy(update={"spacing": BILLION_SPACING})
+    return spec.model_copy(update={"targets": spec.targets.model_copy(
+        update={"sampling": sampling})})
+
+
+#: target grid (m) of the ≥ 10^9-pair case
+BILLION_SPACING = 0.07
+#: the Embree queries' CPU seconds of the dense room10 build when issue 16 was written (the
+#: issue's text: "Embree queries 0.63 s of an 18.2 s build"), the goal's original yardstick
+ISSUE_OCCLUSION_SECONDS = 0.63
 
 
 def _build_in_this_process(spec: StudySpec, base_dir: Path, builder: str) -> dict:
@@ -105,25 +121,33 @@ def main() -> None:
     args = parser.parse_args()
 
     cases = []
+    every = tuple(BUILDERS)
     for name, densify in (("room10", dense_room10), ("office_mesh", dense_office)):
         path = ROOT / "environments" / f"{name}.yaml"
         coarse = load_study(path)
-        cases.append((f"{name} coarse", coarse))
+        cases.append((f"{name} coarse", coarse, every))
         if not args.quick:
             cases.append((f"{name} dense", Study.from_spec(densify(coarse.spec), path.parent,
-                                                           name=f"{name}-dense")))
+                                                           name=f"{name}-dense"), every))
+    if not args.quick:  # the fused kernels only: the numpy builder and FCL take minutes here
+        path = ROOT / "environments" / "room10.yaml"
+        cases.append(("room10 dense, 0.07 m grid", Study.from_spec(
+            dense_room10_billion(load_study(path).spec), path.parent,
+            name="room10-billion"), ("fused-1", "fused-2")))
     header = ("| case | builder | load avg | pairs | survived cheap tests | segments cast "
               "| nonzeros | wall s | CPU s | occlusion CPU s | kernel CPU s | outside tiles CPU s "
               "| pairs/s (wall) | pairs/CPU-s "
               "| CPU / occlusion CPU | speed-up vs numpy (CPU) | peak MB | same matrix |")
     lines = [header, "|" + "---|" * 18]
-    for label, study in cases:
+    summary = {}
+    for label, study, builders in cases:
         results = {}
-        for builder in BUILDERS:
+        for builder in builders:
             load = os.getloadavg()[0]
             results[builder] = r = measure(study, builder)
             r["load"] = load
-        baseline = results["reference"]
+        summary[label] = results
+        baseline = results.get("reference", results["fused-1"])
         for builder, r in results.items():
             timed_queries = r["occlusion_cpu"] > 0  # the numpy builder does not split them
             occlusion = f"{r['occlusion_cpu']:.3f}" if timed_queries else "—"
@@ -137,7 +161,9 @@ def main() -> None:
                 f"| {occlusion} | {kernel} | {caller} "
                 f"| {r['pairs'] / r['seconds']:.3g} | {r['pairs'] / r['cpu_seconds']:.3g} "
                 f"| {ratio} "
-                f"| {baseline['cpu_seconds'] / r['cpu_seconds']:.1f}× | {r['peak_mb']:.0f} "
+                + (f"| {baseline['cpu_seconds'] / r['cpu_seconds']:.1f}× " if "reference"
+                   in results else "| — ")
+                + f"| {r['peak_mb']:.0f} "
                 f"| {r['digest'] == baseline['digest']} |")
         print("\n".join(lines[-len(results):]), flush=True)
     text = "\n".join([
@@ -157,10 +183,36 @@ def main() -> None:
         "outside the tiles (preparation, work estimate, CSR assembly). Peak MB is "
         "the peak resident memory of a fresh process that loads the study and builds the "
         "matrix (Python and libraries included). *Same matrix* compares indptr, indices and "
-        "data with the previous numpy builder's CSR.", "",
-        *lines, ""])
+        "data with the previous numpy builder's CSR (the 0.07 m case, which only the fused "
+        "kernels run: with the 1-thread build's).", "",
+        *lines, "", _summary(summary), ""])
     write_text(args.out, text)
     print(f"wrote {args.out}")
+
+
+def _summary(summary: dict) -> str:
+    """The issue's goals, computed from the runs: pairs per CPU second, the whole build over
+    the occlusion queries (today's and the issue's), and the ≥ 10^9-pair build."""
+    if "room10 dense" not in summary:
+        return ""
+    dense = summary["room10 dense"]["fused-1"]
+    text = (f"Dense room10 on one thread: {dense['pairs'] / dense['cpu_seconds']:.3g} pairs per "
+            f"CPU second (goal ≥ 5×10^7); the whole build's {dense['cpu_seconds']:.2f} CPU s "
+            f"are {dense['cpu_seconds'] / dense['occlusion_cpu']:.1f}× this run's "
+            f"{dense['occlusion_cpu']:.3f} s of occlusion queries (goal ≤ 3×), and "
+            f"{dense['cpu_seconds'] / ISSUE_OCCLUSION_SECONDS:.2f}× the "
+            f"{ISSUE_OCCLUSION_SECONDS} s the Embree queries took in the issue's measurement "
+            "(the queries have since become faster, so the ratio's denominator moved): the "
+            f"kernel takes {dense['kernel_cpu']:.3f} s and the calling thread (context, plan, "
+            f"CSR assembly) {dense['caller_cpu']:.3f} s.")
+    billion = summary.get("room10 dense, 0.07 m grid")
+    if billion:
+        two, one = billion["fused-2"], billion["fused-1"]
+        text += (f" The ≥ 10^9-pair build ({two['pairs']:.3g} pairs, {two['nonzeros']:.3g} "
+                 f"nonzeros) took {two['seconds']:.1f} s on 2 threads and {one['seconds']:.1f} s "
+                 f"on 1 (goal < 60 s; load {two['load']:.1f} / {one['load']:.1f}), the same "
+                 f"matrix on both: {two['digest'] == one['digest']}.")
+    return text
 
 
 if __name__ == "__main__":
