@@ -120,6 +120,7 @@ class BuildContext:
             digest.update(np.ascontiguousarray(array).tobytes())
         digest.update(f"{backend}:{tolerance!r}".encode())
         self.key = digest.hexdigest()
+        self._wire: dict | None = None  # what __getstate__ sends, once computed
         self._derive()
 
     def _derive(self) -> None:
@@ -142,8 +143,11 @@ class BuildContext:
         tiles read, each per-sample field once per position when every position repeats the
         same values (see :func:`_pack`); the derived arrays are recomputed there, and the
         targets' ``weight`` and ``region`` (which no tile reads) arrive as NaN and -1 without
-        being sent."""
-        state = {k: v for k, v in self.__dict__.items() if k not in _DERIVED}
+        being sent. Computed once: a worker passing the context on to another (Dask
+        replicates worker to worker) sends what it received, without gathering anything."""
+        if self._wire is not None:
+            return self._wire
+        state = {k: v for k, v in self.__dict__.items() if k not in _DERIVED and k != "_wire"}
         targets, offsets = self.targets, self.offsets
         per_position = np.diff(offsets)
         period = int(per_position[0]) if per_position.size and (
@@ -158,11 +162,13 @@ class BuildContext:
         for name in ("theta", "beta_start"):  # … and repeat one pattern of orientations
             fields[name] = _pack(fields[name], period)
         state["targets"] = fields
+        self._wire = state
         return state
 
     def __setstate__(self, state: dict) -> None:
-        fields = state.pop("targets")
+        fields = dict(state["targets"])
         self.__dict__.update(state)
+        self._wire = state
         self.offsets = _unpack(state["offsets"])
         n_positions = self.offsets.size - 1
         # position_index follows from the offsets (the samples are sorted by position)
