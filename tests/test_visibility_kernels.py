@@ -262,6 +262,43 @@ def test_context_and_blocks_travel_compactly_and_arrive_equal():
         assert getattr(back, name).dtype == getattr(block, name).dtype
 
 
+def test_a_context_sends_repeated_target_fields_once_and_irregular_ones_whole():
+    """Every position holding the same orientations: theta and beta_start travel once per
+    position, positions and position_index not at all; a position with fewer samples or a
+    sample off its centre makes those fields travel whole. Either way the copy is equal bit
+    for bit (NaN starts, −0.0 included), and so is a copy of the copy."""
+    import pickle
+
+    from camplan.visibility.tiles import BuildContext
+
+    study = camplan.load_study(STUDIES[0].parent / "lab.yaml")
+    base = study.targets
+    regular = TargetSamples.product(base.positions, np.array([-0.0, 1.0, 2.0]),
+                                    np.array([np.nan, 0.5]), base.half_width)
+    keep = np.ones(len(regular), bool)
+    keep[3] = False  # position 0 loses one sample
+    irregular = TargetSamples(regular.position[keep], regular.theta[keep],
+                              regular.beta_start[keep], regular.weight[keep],
+                              regular.position_index[keep], regular.half_width)
+    moved = TargetSamples(regular.position + np.eye(1, len(regular))[0][:, None] * 1e-3,
+                          regular.theta, regular.beta_start, regular.weight,
+                          regular.position_index, regular.half_width)
+    sizes = []
+    for targets in (regular, irregular, moved):
+        context = BuildContext(study.environment.mesh, study.candidates, targets, "embree",
+                               1e-3, "binary")
+        wire = pickle.dumps(context)
+        sizes.append(len(wire))
+        for copy in (pickle.loads(wire), pickle.loads(pickle.dumps(pickle.loads(wire)))):
+            for name in ("position", "theta", "beta_start", "position_index"):
+                a, b = getattr(copy.targets, name), getattr(targets, name)
+                assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+            assert copy.offsets.tobytes() == context.offsets.tobytes()
+    m = len(regular)
+    assert sizes[1] > sizes[0] + 0.9 * 16 * m  # theta and beta_start (float64) sent whole
+    assert sizes[2] > sizes[0] + 24 * m  # the positions sent whole
+
+
 def test_assembly_on_threads_fills_the_same_csr(monkeypatch):
     from camplan.visibility import tiles
 
