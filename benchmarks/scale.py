@@ -355,7 +355,8 @@ def extrapolation(largest: dict, dask: dict) -> str:
             ["scheduler: tasks × 1 ms (s)", f"{scheduling:.4g}"],
             ["e: measured extra time per task here (wall − broadcast − assembly − task CPU/2) "
              "/ tasks (s)", f"{extra:.3g}"],
-            ["b: one link's bandwidth = 3 × context bytes / measured 2-worker broadcast (MB/s)",
+            ["b: one link's effective bandwidth = 3 × context bytes / measured 2-worker "
+             "broadcast (MB/s)",
              f"{bandwidth / 1e6:.0f}"],
             [f"context per worker B = M × {per_target:.0f} B (measured per target, mesh and "
              "candidates included)", f"{context_bytes / 1e9:.3g} GB"],
@@ -453,6 +454,12 @@ def _big_text(big: dict) -> str:
             + markdown_table(["quantity", "value"], rows))
 
 
+def _tile_sizes() -> tuple[int, int]:
+    from camplan.visibility.build import DASK_TILE_WORK, TILE_WORK
+
+    return TILE_WORK, DASK_TILE_WORK
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="sizes 1 and 2 only")
@@ -512,6 +519,7 @@ def main() -> None:
     largest = by_size[sizes[-1]]
     threads, dask = largest["threads-2"]["seconds"], largest["dask-2"]["seconds"]
     shard_peaks = [max(by_size[b]["dask-2-shards"]["peak_mb"]) for b in sizes]
+    tile_work, dask_tile_work = _tile_sizes()
     body = "\n\n".join([
         "Districts from `environments/make_city.py` (seed 0). Each run is a fresh process; "
         "the Dask runs start a 2-worker `LocalCluster` (processes, one thread each), warm the "
@@ -519,8 +527,12 @@ def main() -> None:
         "process's peak resident memory (threads) or each worker's, reset before the timed "
         "build (Dask); MB moved is the context broadcast to both workers plus the sparse "
         "blocks returned (0 blocks with shards). Tiles are sized by estimated work (target "
-        "samples within the candidates' depth of field): about 2^23 samples on threads, 2^26 "
-        "per Dask task; *mean tile CPU s* is the tiles' own CPU time over their number. *Same* "
+        f"samples within the candidates' depth of field): about 2^{tile_work.bit_length() - 1} "
+        f"samples on threads, 2^{dask_tile_work.bit_length() - 1} per Dask task (at least "
+        "four tiles per worker; Dask tasks are submitted largest estimated work first), and "
+        "the context travels with each per-sample target field once per position where "
+        "every position repeats it; *mean tile CPU s* is the tiles' own CPU time over their "
+        "number. *Same* "
         "compares the CSR with the 1-thread build bit for bit. The machine is shared: the "
         "1-minute load average before each run is in the table, and a loaded machine slows "
         "the 2-way runs most.",
@@ -554,11 +566,13 @@ def main() -> None:
         extrapolation(largest["threads-1"], largest["dask-2"]),
         "The formula assumes the cost per pair measured here carries over. The kernel skips "
         "runs of 32 target positions whose bounding box lies beyond a candidate's depth of "
-        "field, so c already includes that culling at the largest district measured; a larger "
+        "field or outside its field of view, so c already includes that culling at the "
+        "largest district measured; a larger "
         "district has a larger share of far pairs (lower c, lower density), which makes the "
         "compute and nonzero figures upper estimates. The broadcast and the blocks' return "
-        "are priced at the link bandwidth measured here over loopback (which a real network "
-        "may not reach), with the rounds of Dask's broadcast: the client hands the context to "
+        "are priced at the broadcast's effective bandwidth measured here over loopback "
+        "(serialisation on both ends included; a real network may not reach it), with the "
+        "rounds of Dask's broadcast: the client hands the context to "
         "the scheduler, which gives it to one worker and then replicates it with a branching "
         "factor of 2, so every round triples the holders. e is what the 2-worker build spent "
         "beyond compute, broadcast and assembly, per task; on a loaded machine it also holds "
