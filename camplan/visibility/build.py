@@ -41,8 +41,9 @@ from camplan.visibility.tiles import (
 #: :func:`~.tiles.estimate_work`): 10–40 ms on one core here, so the per-tile Python work
 #: (~0.1 ms) is under 1 % and a stop request is honoured within a fraction of a second.
 TILE_WORK = 1 << 23
-#: Estimated work per Dask task: 0.1–0.3 s on one core here, so Dask's ~1 ms per task is
-#: under 1 %.
+#: Estimated work per Dask task: a mean of about 0.1 s of CPU per task on the 20 × 20 city
+#: district here (``results/scale.md``; 2^26 gave 0.07 s), so Dask's own few ms per task
+#: (scheduling, serialising the block) stay a few per cent.
 DASK_TILE_WORK = 1 << 27
 #: Smallest default tile (estimated work), when a small build is split so every worker has
 #: about four tiles.
