@@ -300,7 +300,9 @@ def test_a_context_sends_repeated_target_fields_once_and_irregular_ones_whole():
 
 
 def test_assembly_on_threads_fills_the_same_csr(monkeypatch):
-    from camplan.visibility import tiles
+    import scipy.sparse as sp
+
+    from camplan.visibility import assembly, tiles
 
     study = camplan.load_study(STUDIES[0].parent / "lab.yaml")
     context = tiles.BuildContext(study.environment.mesh, study.candidates, study.targets,
@@ -308,8 +310,16 @@ def test_assembly_on_threads_fills_the_same_csr(monkeypatch):
     blocks = [tiles.run_tile(context, tile) for tile in
               tiles.plan_tiles(len(study.candidates), context.offsets, 20_000)]
     shape = (len(study.targets), len(study.candidates))
-    serial = tiles.assemble(blocks, shape)
-    monkeypatch.setattr(tiles, "ASSEMBLY_NONZEROS", 1)
+    serial = assembly.assemble(blocks, shape)
+    expected = sp.csr_matrix((np.concatenate([b.data for b in blocks]),
+                              (np.concatenate([b.rows for b in blocks]),
+                               np.concatenate([b.cols for b in blocks]))), shape=shape)
+    expected.sort_indices()
+    assert_identical(serial, expected)
+    monkeypatch.setattr(assembly, "ASSEMBLY_NONZEROS", 1)
     for workers in (2, 3, 7):
-        assert_identical(tiles.assemble(blocks[::-1], shape, workers=workers), serial)
+        assert_identical(assembly.assemble(blocks[::-1], shape, workers=workers), serial)
+    monkeypatch.setattr(assembly, "WINDOW_NONZEROS", 97)  # many windows of rows
+    for workers in (1, 3):
+        assert_identical(assembly.assemble(blocks, shape, workers=workers), serial)
     assert serial.nnz > 1000 and len(blocks) > 5

@@ -21,6 +21,7 @@ from camplan.cameras import CandidateTable
 from camplan.environment import Environment
 from camplan.progress import progress_bar
 from camplan.targets import TargetSamples
+from camplan.visibility.assembly import assemble
 from camplan.visibility.backends import DEFAULT_TOLERANCE, backend_name
 from camplan.visibility.matrix import BuildStats, VisibilityMatrix
 from camplan.visibility.shards import ShardedMatrix, write_manifest, write_tile
@@ -30,7 +31,6 @@ from camplan.visibility.tiles import (
     BuildContext,
     Tile,
     TileResult,
-    assemble,
     estimate_work,
     plan_by_work,
     plan_tiles,

@@ -33,8 +33,9 @@ import scipy.sparse as sp
 from camplan.atomic import atomic_path, write_text
 from camplan.cameras import CandidateTable
 from camplan.targets import TargetSamples
+from camplan.visibility.assembly import assemble
 from camplan.visibility.matrix import BuildStats, VisibilityMatrix
-from camplan.visibility.tiles import BuildContext, Tile, TileResult, assemble, run_tile
+from camplan.visibility.tiles import BuildContext, Tile, TileResult, run_tile
 
 FORMAT = "camplan-visibility-shards"
 VERSION = 1

@@ -4,7 +4,7 @@ A tile is a block of candidates [cam_lo, cam_hi) × a block of target positions
 [pos_lo, pos_hi). Its work — the fused cheap tests, the reference for the pairs the kernel
 leaves undecided, one occlusion segment per surviving (candidate, position) — depends only on
 the tile and on a :class:`BuildContext`, so tiles can run in any order, on threads or on Dask
-workers, and their sparse blocks assemble into the same CSR.
+workers, and their sparse blocks assemble into the same CSR (:mod:`.assembly`).
 """
 
 from __future__ import annotations
@@ -13,13 +13,10 @@ import hashlib
 import itertools
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 import trimesh
-from numba import njit
 
 from camplan.cameras import CandidateTable
 from camplan.cameras.model import pixel_density, projected_length_with_axes
@@ -299,8 +296,6 @@ def _judge_unsure(context: BuildContext, cam: np.ndarray, tgt: np.ndarray) -> np
 #: candidate's survivors do not fit).
 SCRATCH_ENTRIES = 1 << 20
 _SCRATCH = threading.local()
-#: Fewest nonzeros per assembly thread (below, threads cost more than they save).
-ASSEMBLY_NONZEROS = 1 << 20
 
 
 def _scratch(grow: bool = False) -> tuple[np.ndarray, ...]:
@@ -416,68 +411,3 @@ def _add_unsure(context: BuildContext, seg_cam, seg_pos, sample, sample_seg,
             np.concatenate([seg_pos, (new % n_positions).astype(np.int32)]),
             np.concatenate([sample, tgt_u.astype(np.int32)]),
             np.concatenate([sample_seg, seg_u.astype(np.int32)]))
-
-
-@njit(nogil=True, cache=True)
-def _count_rows(rows, counts):
-    """Add each block row's entries to ``counts`` (M,) in place."""
-    for e in range(rows.size):
-        counts[rows[e]] += 1
-
-
-@njit(nogil=True, cache=True)
-def _scatter_columns(rows, cols, data, cursor, indices, values, row_lo, row_hi):
-    """Place the entries of a column-major block whose row lies in [row_lo, row_hi) into CSR
-    arrays; ``cursor`` (M,) is each row's next slot. An empty ``data`` leaves ``values`` alone
-    (binary blocks: already 1)."""
-    with_values = data.size > 0
-    for e in range(rows.size):
-        row = rows[e]
-        if row < row_lo or row >= row_hi:
-            continue
-        slot = cursor[row]
-        indices[slot] = cols[e]
-        if with_values:
-            values[slot] = data[e]
-        cursor[row] = slot + 1
-
-
-def assemble(results: list[TileResult], shape: tuple[int, int],
-             workers: int = 1) -> sp.csr_matrix:
-    """The canonical CSR (sorted indices, float32; binary blocks are 1) of the tiles' blocks.
-
-    Blocks are taken in candidate order, each already sorted by (candidate, target sample),
-    so filling the rows in that order leaves every row's columns sorted: one O(nnz) pass, no
-    sort. With ``workers`` > 1 that pass runs on as many threads, each filling its own range
-    of rows (of about equal nonzeros). The result does not depend on the order of ``results``
-    nor on ``workers``."""
-    m, n = shape
-    results = sorted(results, key=lambda r: (r.tile.cam_lo, r.tile.pos_lo))
-    counts = np.zeros(m, dtype=np.int64)
-    for r in results:  # O(nnz) in all: no (M,) temporary per block
-        _count_rows(r.rows, counts)
-    nnz = int(counts.sum())
-    index = np.int32 if max(m, n, nnz) < 2**31 - 1 else np.int64
-    indptr = np.zeros(m + 1, dtype=index)
-    np.cumsum(counts, out=indptr[1:])
-    indices = np.empty(nnz, dtype=index)
-    values = np.ones(nnz, dtype=np.float32)  # binary blocks keep these
-    cursor = indptr[:-1].astype(np.int64)
-    empty = np.zeros(0, np.float32)
-
-    def fill(row_lo: int, row_hi: int) -> None:
-        for r in results:
-            _scatter_columns(r.rows, r.cols, empty if r.data is None else r.data, cursor,
-                             indices, values, row_lo, row_hi)
-
-    workers = max(1, min(workers, nnz // ASSEMBLY_NONZEROS))
-    if workers == 1:
-        fill(0, m)
-    else:
-        edges = np.searchsorted(indptr, np.linspace(0, nnz, workers + 1)[1:-1])
-        edges = [0, *edges.tolist(), m]
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            list(pool.map(fill, edges[:-1], edges[1:]))
-    matrix = sp.csr_matrix((values, indices, indptr), shape=shape)
-    matrix.has_sorted_indices = True
-    return matrix
