@@ -76,6 +76,7 @@ def _build_in_this_process(spec: StudySpec, base_dir: Path, builder: str) -> dic
     visibility_matrix(study.environment, study.candidates.subset(np.arange(1)), study.targets,
                       progress=False)
     started, cpu = time.perf_counter(), time.process_time()
+    system = resource.getrusage(resource.RUSAGE_SELF).ru_stime
     if builder == "reference":
         matrix, counts = reference_matrix(study.environment, study.candidates, study.targets,
                                           backend="embree")
@@ -90,13 +91,14 @@ def _build_in_this_process(spec: StudySpec, base_dir: Path, builder: str) -> dic
         occlusion_cpu = stats.occlusion_cpu_seconds
         kernel_cpu, caller_cpu = stats.kernel_cpu_seconds, stats.caller_cpu_seconds
     seconds, cpu_seconds = time.perf_counter() - started, time.process_time() - cpu
+    system = resource.getrusage(resource.RUSAGE_SELF).ru_stime - system
     peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     pairs = len(study.candidates) * len(study.targets)
     digest = hashlib.sha256(matrix.indptr.tobytes() + matrix.indices.tobytes()
                             + matrix.data.tobytes())
     return {"pairs": pairs, "survived": survived, "segments": segments, "nonzeros": matrix.nnz,
             "seconds": seconds, "cpu_seconds": cpu_seconds, "occlusion_cpu": occlusion_cpu,
-            "kernel_cpu": kernel_cpu, "caller_cpu": caller_cpu,
+            "kernel_cpu": kernel_cpu, "caller_cpu": caller_cpu, "system_cpu": system,
             "peak_mb": peak_kb / 1024, "digest": digest.hexdigest()}
 
 
@@ -135,10 +137,11 @@ def main() -> None:
             dense_room10_billion(load_study(path).spec), path.parent,
             name="room10-billion"), ("fused-1", "fused-2")))
     header = ("| case | builder | load avg | pairs | survived cheap tests | segments cast "
-              "| nonzeros | wall s | CPU s | occlusion CPU s | kernel CPU s | outside tiles CPU s "
+              "| nonzeros | wall s | CPU s | of which system s | occlusion CPU s | kernel CPU s "
+              "| outside tiles CPU s "
               "| pairs/s (wall) | pairs/CPU-s "
               "| CPU / occlusion CPU | speed-up vs numpy (CPU) | peak MB | same matrix |")
-    lines = [header, "|" + "---|" * 18]
+    lines = [header, "|" + "---|" * 19]
     summary = {}
     for label, study, builders in cases:
         results = {}
@@ -157,7 +160,7 @@ def main() -> None:
             lines.append(
                 f"| {label} | {BUILDERS[builder]} | {r['load']:.1f} | {r['pairs']:.3g} "
                 f"| {r['survived']:.3g} | {r['segments']:.3g} | {r['nonzeros']:.3g} "
-                f"| {r['seconds']:.2f} | {r['cpu_seconds']:.2f} "
+                f"| {r['seconds']:.2f} | {r['cpu_seconds']:.2f} | {r['system_cpu']:.2f} "
                 f"| {occlusion} | {kernel} | {caller} "
                 f"| {r['pairs'] / r['seconds']:.3g} | {r['pairs'] / r['cpu_seconds']:.3g} "
                 f"| {ratio} "
@@ -180,7 +183,10 @@ def main() -> None:
         "position. *CPU / occlusion CPU* is the whole build's CPU time over the CPU time of "
         "the segment queries alone (shortening, nudging and the Embree/FCL calls); *kernel CPU "
         "s* is the fused cheap-test kernel's, *outside tiles CPU s* the calling thread's "
-        "outside the tiles (preparation, work estimate, CSR assembly). Peak MB is "
+        "outside the tiles (preparation, work estimate, CSR assembly); *of which system s* the "
+        "kernel's share of the CPU time (mostly the page faults of fresh memory: numpy asks "
+        "for huge pages on large arrays, and on this shared machine their first touch can "
+        "stall on memory compaction). Peak MB is "
         "the peak resident memory of a fresh process that loads the study and builds the "
         "matrix (Python and libraries included). *Same matrix* compares indptr, indices and "
         "data with the previous numpy builder's CSR (the 0.07 m case, which only the fused "
@@ -204,7 +210,8 @@ def _summary(summary: dict) -> str:
             f"{ISSUE_OCCLUSION_SECONDS} s the Embree queries took in the issue's measurement "
             "(the queries have since become faster, so the ratio's denominator moved): the "
             f"kernel takes {dense['kernel_cpu']:.3f} s and the calling thread (context, plan, "
-            f"CSR assembly) {dense['caller_cpu']:.3f} s.")
+            f"CSR assembly) {dense['caller_cpu']:.3f} s; {dense['system_cpu']:.2f} s of the "
+            "whole were system time.")
     billion = summary.get("room10 dense, 0.07 m grid")
     if billion:
         two, one = billion["fused-2"], billion["fused-1"]
