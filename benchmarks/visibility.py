@@ -184,7 +184,7 @@ def main() -> None:
         "the segment queries alone (shortening, nudging and the Embree/FCL calls); *kernel CPU "
         "s* is the fused cheap-test kernel's, *outside tiles CPU s* the calling thread's "
         "outside the tiles (preparation, work estimate, CSR assembly); *of which system s* the "
-        "kernel's share of the CPU time (mostly the page faults of fresh memory: numpy asks "
+        "operating system's share of the CPU time (mostly page faults of fresh memory: numpy asks "
         "for huge pages on large arrays, and on this shared machine their first touch can "
         "stall on memory compaction). Peak MB is "
         "the peak resident memory of a fresh process that loads the study and builds the "
