@@ -127,6 +127,45 @@ def test_pairs_on_a_threshold_are_judged_by_the_reference():
     assert_identical(vm.matrix, reference)
 
 
+def test_boxes_just_outside_the_view_are_skipped_and_boxes_just_inside_are_not():
+    """Runs of 32 positions (one box each) at a relative offset δ beyond the image's right
+    edge (δ < 0: inside; one run behind the camera): the whole-box field-of-view cull skips
+    the runs certainly outside, never one the per-position test might accept, and the
+    matrix equals the reference's."""
+    from camplan.visibility.kernels import BOX, _outside_view, position_boxes
+    from camplan.visibility.tiles import BuildContext
+
+    room = camplan.load_study(STUDIES[0].parent / "room10.yaml")
+    kind = room.candidates.camera_types[0]
+    height = room.targets.position[0, 2]
+    camera = np.array([[0.5, 5.0, height]])
+    # turned left by half the field of view: the image's right edge looks along +x
+    yaw = np.arctan(kind.width / 2 / kind.fx)
+    candidates = CandidateTable(camera, [yaw], [0.0], [0], [0], [kind])
+    depth = np.linspace(1.0, 6.0, BOX)
+    offsets = [-1e-6, -1e-9, -1e-12, 0.0, 1e-12, 1e-9, 1e-6, 1e-3]
+    runs = [np.column_stack([0.5 + depth, 5.0 - d * depth, np.full(BOX, height)])
+            for d in offsets]
+    runs.append(np.column_stack([0.5 - depth / 10, np.full(BOX, 5.0), np.full(BOX, height)]))
+    targets = TargetSamples.product(
+        np.concatenate(runs), np.array([0.0, np.pi / 2, np.pi]), None,
+        room.targets.half_width, angle_of_view=room.targets.angle_of_view,
+        min_pixels=room.targets.min_pixels)
+    context = BuildContext(room.environment.mesh, candidates, targets, "embree", 1e-3, "binary")
+    lo, hi = position_boxes(context.centres)
+    cams = context.cameras
+    skipped = [_outside_view.py_func(*camera[0], lo[b], hi[b], cams.forward[0], cams.right[0],
+                                     cams.up[0], context.fx[0], context.fy[0],
+                                     context.half_w[0], context.half_h[0])
+               for b in range(len(runs))]
+    assert skipped == [d >= 1e-6 for d in offsets] + [True]
+    vm = visibility_matrix(room.environment, candidates, targets, backend="embree",
+                           progress=False, workers=1)
+    reference, _ = reference_matrix(room.environment, candidates, targets, backend="embree")
+    assert reference[:3 * 3 * BOX].nnz > 0  # the runs inside are seen
+    assert_identical(vm.matrix, reference)
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_stop_request_ends_the_build_between_tiles(monkeypatch, workers):
     study = camplan.load_study(STUDIES[0].parent / "lab.yaml")
@@ -223,8 +262,47 @@ def test_context_and_blocks_travel_compactly_and_arrive_equal():
         assert getattr(back, name).dtype == getattr(block, name).dtype
 
 
+def test_a_context_sends_repeated_target_fields_once_and_irregular_ones_whole():
+    """Every position holding the same orientations: theta and beta_start travel once per
+    position, positions and position_index not at all; a position with fewer samples or a
+    sample off its centre makes those fields travel whole. Either way the copy is equal bit
+    for bit (NaN starts, −0.0 included), and so is a copy of the copy."""
+    import pickle
+
+    from camplan.visibility.tiles import BuildContext
+
+    study = camplan.load_study(STUDIES[0].parent / "lab.yaml")
+    base = study.targets
+    regular = TargetSamples.product(base.positions, np.array([-0.0, 1.0, 2.0]),
+                                    np.array([np.nan, 0.5]), base.half_width)
+    keep = np.ones(len(regular), bool)
+    keep[3] = False  # position 0 loses one sample
+    irregular = TargetSamples(regular.position[keep], regular.theta[keep],
+                              regular.beta_start[keep], regular.weight[keep],
+                              regular.position_index[keep], regular.half_width)
+    moved = TargetSamples(regular.position + np.eye(1, len(regular))[0][:, None] * 1e-3,
+                          regular.theta, regular.beta_start, regular.weight,
+                          regular.position_index, regular.half_width)
+    sizes = []
+    for targets in (regular, irregular, moved):
+        context = BuildContext(study.environment.mesh, study.candidates, targets, "embree",
+                               1e-3, "binary")
+        wire = pickle.dumps(context)
+        sizes.append(len(wire))
+        for copy in (pickle.loads(wire), pickle.loads(pickle.dumps(pickle.loads(wire)))):
+            for name in ("position", "theta", "beta_start", "position_index"):
+                a, b = getattr(copy.targets, name), getattr(targets, name)
+                assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+            assert copy.offsets.tobytes() == context.offsets.tobytes()
+    m = len(regular)
+    assert sizes[1] > sizes[0] + 0.9 * 16 * m  # theta and beta_start (float64) sent whole
+    assert sizes[2] > sizes[0] + 24 * m  # the positions sent whole
+
+
 def test_assembly_on_threads_fills_the_same_csr(monkeypatch):
-    from camplan.visibility import tiles
+    import scipy.sparse as sp
+
+    from camplan.visibility import assembly, tiles
 
     study = camplan.load_study(STUDIES[0].parent / "lab.yaml")
     context = tiles.BuildContext(study.environment.mesh, study.candidates, study.targets,
@@ -232,8 +310,16 @@ def test_assembly_on_threads_fills_the_same_csr(monkeypatch):
     blocks = [tiles.run_tile(context, tile) for tile in
               tiles.plan_tiles(len(study.candidates), context.offsets, 20_000)]
     shape = (len(study.targets), len(study.candidates))
-    serial = tiles.assemble(blocks, shape)
-    monkeypatch.setattr(tiles, "ASSEMBLY_NONZEROS", 1)
+    serial = assembly.assemble(blocks, shape)
+    expected = sp.csr_matrix((np.concatenate([b.data for b in blocks]),
+                              (np.concatenate([b.rows for b in blocks]),
+                               np.concatenate([b.cols for b in blocks]))), shape=shape)
+    expected.sort_indices()
+    assert_identical(serial, expected)
+    monkeypatch.setattr(assembly, "ASSEMBLY_NONZEROS", 1)
     for workers in (2, 3, 7):
-        assert_identical(tiles.assemble(blocks[::-1], shape, workers=workers), serial)
+        assert_identical(assembly.assemble(blocks[::-1], shape, workers=workers), serial)
+    monkeypatch.setattr(assembly, "WINDOW_NONZEROS", 97)  # many windows of rows
+    for workers in (1, 3):
+        assert_identical(assembly.assemble(blocks, shape, workers=workers), serial)
     assert serial.nnz > 1000 and len(blocks) > 5

@@ -4,7 +4,7 @@ A tile is a block of candidates [cam_lo, cam_hi) × a block of target positions
 [pos_lo, pos_hi). Its work — the fused cheap tests, the reference for the pairs the kernel
 leaves undecided, one occlusion segment per surviving (candidate, position) — depends only on
 the tile and on a :class:`BuildContext`, so tiles can run in any order, on threads or on Dask
-workers, and their sparse blocks assemble into the same CSR.
+workers, and their sparse blocks assemble into the same CSR (:mod:`.assembly`).
 """
 
 from __future__ import annotations
@@ -13,13 +13,10 @@ import hashlib
 import itertools
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 import trimesh
-from numba import njit
 
 from camplan.cameras import CandidateTable
 from camplan.cameras.model import pixel_density, projected_length_with_axes
@@ -120,6 +117,7 @@ class BuildContext:
             digest.update(np.ascontiguousarray(array).tobytes())
         digest.update(f"{backend}:{tolerance!r}".encode())
         self.key = digest.hexdigest()
+        self._wire: dict | None = None  # what __getstate__ sends, once computed
         self._derive()
 
     def _derive(self) -> None:
@@ -138,20 +136,47 @@ class BuildContext:
         self.box_lo, self.box_hi = position_boxes(self.centres)
 
     def __getstate__(self) -> dict:
-        """What travels to a worker: the mesh, cameras and the target fields the tiles read;
-        the derived arrays are recomputed there, and the targets' ``weight`` and ``region``
-        (which no tile reads) arrive as NaN and -1 without being sent."""
-        state = {k: v for k, v in self.__dict__.items() if k not in _DERIVED}
-        targets = self.targets
-        state["targets"] = {k: v for k, v in vars(targets).items()
-                            if k not in ("weight", "region")}
+        """What travels to a worker: the mesh, cameras, centres and the target fields the
+        tiles read, each per-sample field once per position when every position repeats the
+        same values (see :func:`_pack`); the derived arrays are recomputed there, and the
+        targets' ``weight`` and ``region`` (which no tile reads) arrive as NaN and -1 without
+        being sent. Computed once: a worker passing the context on to another (Dask
+        replicates worker to worker) sends what it received, without gathering anything."""
+        if self._wire is not None:
+            return self._wire
+        state = {k: v for k, v in self.__dict__.items() if k not in _DERIVED and k != "_wire"}
+        targets, offsets = self.targets, self.offsets
+        per_position = np.diff(offsets)
+        period = int(per_position[0]) if per_position.size and (
+            per_position == per_position[0]).all() else 0
+        state["offsets"] = _pack(offsets, 0) if period == 0 else ("steps", period, offsets.size)
+        fields = {k: v for k, v in vars(targets).items()
+                  if k not in ("weight", "region", "position_index")}
+        # samples sit at their position's centre (then the centres say it all) …
+        at_centre = self.centres[targets.position_index]
+        fields["position"] = None if _bits_equal(targets.position, at_centre) else \
+            targets.position
+        for name in ("theta", "beta_start"):  # … and repeat one pattern of orientations
+            fields[name] = _pack(fields[name], period)
+        state["targets"] = fields
+        self._wire = state
         return state
 
     def __setstate__(self, state: dict) -> None:
-        fields = state.pop("targets")
-        m = len(fields["position"])
+        fields = dict(state["targets"])
         self.__dict__.update(state)
-        self.targets = TargetSamples(**fields, weight=np.broadcast_to(np.nan, m),
+        self._wire = state
+        self.offsets = _unpack(state["offsets"])
+        n_positions = self.offsets.size - 1
+        # position_index follows from the offsets (the samples are sorted by position)
+        index = np.repeat(np.arange(n_positions, dtype=np.int64), np.diff(self.offsets))
+        m = index.size
+        for name in ("theta", "beta_start"):
+            fields[name] = _unpack(fields[name], n_positions)
+        if fields["position"] is None:
+            fields["position"] = self.centres[index]
+        self.targets = TargetSamples(**fields, position_index=index,
+                                     weight=np.broadcast_to(np.nan, m),
                                      region=np.broadcast_to(np.int64(-1), m))
         self._derive()
 
@@ -166,6 +191,32 @@ class BuildContext:
 _DERIVED = ("half_w", "half_h", "fx", "fy", "d_min", "d_max", "theta_cos", "theta_sin",
             "view_start", "cos_limit", "box_lo", "box_hi")
 _BACKEND_CACHE: dict[str, OcclusionBackend] = {}
+
+
+def _bits_equal(a: np.ndarray, b: np.ndarray) -> bool:
+    """Same shape, dtype and bytes (NaN equal to NaN, −0.0 not equal to 0.0)."""
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def _pack(values: np.ndarray, period: int) -> tuple:
+    """``("tile", first)`` when ``values`` (1-D) is its first ``period`` entries repeated,
+    bit for bit; else ``("raw", values)``. ``("steps", step, size)`` (made by the caller) is
+    ``arange(size) * step``."""
+    if period > 0 and values.size % period == 0 and values.size:
+        rows = np.ascontiguousarray(values).view(np.uint8).reshape(values.size // period, -1)
+        if (rows == rows[0]).all():
+            return ("tile", values[:period].copy())
+    return ("raw", values)
+
+
+def _unpack(packed: tuple, repeats: int = 0) -> np.ndarray:
+    """The array :func:`_pack` packed (``repeats``: how many times a tile repeats)."""
+    kind = packed[0]
+    if kind == "tile":
+        return np.tile(packed[1], repeats)
+    if kind == "steps":
+        return np.arange(packed[2], dtype=np.int64) * packed[1]
+    return packed[1]
 _CACHE_LOCK = threading.Lock()
 
 
@@ -245,8 +296,6 @@ def _judge_unsure(context: BuildContext, cam: np.ndarray, tgt: np.ndarray) -> np
 #: candidate's survivors do not fit).
 SCRATCH_ENTRIES = 1 << 20
 _SCRATCH = threading.local()
-#: Fewest nonzeros per assembly thread (below, threads cost more than they save).
-ASSEMBLY_NONZEROS = 1 << 20
 
 
 def _scratch(grow: bool = False) -> tuple[np.ndarray, ...]:
@@ -362,68 +411,3 @@ def _add_unsure(context: BuildContext, seg_cam, seg_pos, sample, sample_seg,
             np.concatenate([seg_pos, (new % n_positions).astype(np.int32)]),
             np.concatenate([sample, tgt_u.astype(np.int32)]),
             np.concatenate([sample_seg, seg_u.astype(np.int32)]))
-
-
-@njit(nogil=True, cache=True)
-def _count_rows(rows, counts):
-    """Add each block row's entries to ``counts`` (M,) in place."""
-    for e in range(rows.size):
-        counts[rows[e]] += 1
-
-
-@njit(nogil=True, cache=True)
-def _scatter_columns(rows, cols, data, cursor, indices, values, row_lo, row_hi):
-    """Place the entries of a column-major block whose row lies in [row_lo, row_hi) into CSR
-    arrays; ``cursor`` (M,) is each row's next slot. An empty ``data`` leaves ``values`` alone
-    (binary blocks: already 1)."""
-    with_values = data.size > 0
-    for e in range(rows.size):
-        row = rows[e]
-        if row < row_lo or row >= row_hi:
-            continue
-        slot = cursor[row]
-        indices[slot] = cols[e]
-        if with_values:
-            values[slot] = data[e]
-        cursor[row] = slot + 1
-
-
-def assemble(results: list[TileResult], shape: tuple[int, int],
-             workers: int = 1) -> sp.csr_matrix:
-    """The canonical CSR (sorted indices, float32; binary blocks are 1) of the tiles' blocks.
-
-    Blocks are taken in candidate order, each already sorted by (candidate, target sample),
-    so filling the rows in that order leaves every row's columns sorted: one O(nnz) pass, no
-    sort. With ``workers`` > 1 that pass runs on as many threads, each filling its own range
-    of rows (of about equal nonzeros). The result does not depend on the order of ``results``
-    nor on ``workers``."""
-    m, n = shape
-    results = sorted(results, key=lambda r: (r.tile.cam_lo, r.tile.pos_lo))
-    counts = np.zeros(m, dtype=np.int64)
-    for r in results:  # O(nnz) in all: no (M,) temporary per block
-        _count_rows(r.rows, counts)
-    nnz = int(counts.sum())
-    index = np.int32 if max(m, n, nnz) < 2**31 - 1 else np.int64
-    indptr = np.zeros(m + 1, dtype=index)
-    np.cumsum(counts, out=indptr[1:])
-    indices = np.empty(nnz, dtype=index)
-    values = np.ones(nnz, dtype=np.float32)  # binary blocks keep these
-    cursor = indptr[:-1].astype(np.int64)
-    empty = np.zeros(0, np.float32)
-
-    def fill(row_lo: int, row_hi: int) -> None:
-        for r in results:
-            _scatter_columns(r.rows, r.cols, empty if r.data is None else r.data, cursor,
-                             indices, values, row_lo, row_hi)
-
-    workers = max(1, min(workers, nnz // ASSEMBLY_NONZEROS))
-    if workers == 1:
-        fill(0, m)
-    else:
-        edges = np.searchsorted(indptr, np.linspace(0, nnz, workers + 1)[1:-1])
-        edges = [0, *edges.tolist(), m]
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            list(pool.map(fill, edges[:-1], edges[1:]))
-    matrix = sp.csr_matrix((values, indices, indptr), shape=shape)
-    matrix.has_sorted_indices = True
-    return matrix
