@@ -10,24 +10,32 @@ synthetic wall-camera rooms of growing size. Both get the same time limit; a run
 reports its incumbent and bound. ``bip-benders`` (branch-and-Benders-cut, SCIP) runs beside
 ``bip`` on every k = 1 instance.
 
-``--large`` adds k = 1 instances with about 10⁴, 10⁵ (and, with ``--huge``, 10⁶) target
-rows *after collapsing* (`hall`): a 40 m hall with 640 wall candidates of random reach and
-16 target orientations. They are collapsed before anyone sees them, so all three solve the
-same rows. Their limit (``--large-time-limit``, default 300 s) is sized to let bip-benders
-finish its proof of the 10⁵-row hall on this loaded 2-core machine (it has taken 70–220 s);
-the 10⁶-row hall (``--huge``: 1,280 candidates) takes minutes to build and chama's Pyomo
-model of it gigabytes, so it is left to an explicit ``--huge``. Writes
-``results/vs_chama.md``.
+Writes ``results/vs_chama.md`` (run with ``--time-limit 30``: about 20 min here).
+
+``--large`` runs, instead, k = 1 halls with about 10⁴, 10⁵ (and, with ``--huge``, 10⁶) target
+rows *after collapsing* (`hall`; the same generator for all three, the 10⁶ one scaled to an
+80 m hall) and writes ``results/vs_chama_large.md``. bip-benders runs first; bip and chama
+then get at least RATIO (5) × its proof time, so that their stop at the limit is a proven
+lower bound on the ratio (capped by ``--max-others-limit``). Every hall run is a fresh
+process with a capped address space (``--memory-limit``), so its peak memory is measured
+and an out-of-memory or a crash is recorded instead of ending the benchmark. The run time
+of ``--large --huge`` is in the results file's first line.
 
     pip install -e ".[bench]"        # chama, pyomo
     python benchmarks/vs_chama.py [--time-limit 60] [--studies room10 lab ...] [--no-synthetic]
-                                  [--no-studies] [--large [--large-time-limit 300] [--huge]]
+                                  [--no-studies]
+    python benchmarks/vs_chama.py --large [--huge] [--large-time-limit 300]
+                                  [--huge-time-limit 600] [--max-others-limit 600]
+                                  [--memory-limit 10]
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
+import resource
+import tempfile
 import time
 
 import numpy as np
@@ -143,11 +151,14 @@ def synthetic(size: int, seed: int = 0) -> Problem:
 
 
 def hall(positions: int, size: float = 40.0, orientations: int = 16, seed: int = 0,
-         chunk: int = 20_000) -> Problem:
+         reach: float = 1.0, chunk: int = 20_000) -> Problem:
     """k = 1 FIX in a ``size`` m square hall, collapsed: a wall location every metre with 4
-    yaws (60° field of view, reach uniform in [6, 12] m per candidate), ``positions`` random
-    target positions × ``orientations`` facings (seen from the front half-plane only); m =
-    size / 2 cameras, one per location. Built in chunks of positions (memory ~ chunk × N)."""
+    yaws (60° field of view, reach uniform in ``reach`` × [6, 12] m per candidate),
+    ``positions`` random target positions × ``orientations`` facings (seen from the front
+    half-plane only); m = size / 2 cameras, one per location. Built in chunks of positions:
+    the in-reach pairs of a chunk are found on a dense (chunk × N) distance array, the angle
+    tests and the facings work on those pairs only, and the rows are collapsed every 2·10⁶
+    (memory ~ chunk × N plus the distinct rows)."""
     rng = np.random.default_rng(seed)
     ticks = np.arange(0.5, size, 1.0)
     walls = [(np.c_[ticks, np.zeros_like(ticks)], np.pi / 2),
@@ -158,26 +169,116 @@ def hall(positions: int, size: float = 40.0, orientations: int = 16, seed: int =
     cameras = np.concatenate([np.repeat(points, 4, axis=0) for points, _ in walls])
     yaws = np.concatenate([np.tile(facing + offsets, len(points)) for points, facing in walls])
     locations = np.arange(yaws.size) // 4
-    reach = rng.uniform(6.0, 12.0, yaws.size)
+    reach = reach * rng.uniform(6.0, 12.0, yaws.size)
     targets = rng.uniform(0, size, (positions, 2))
     facings = np.arange(orientations) * 2 * np.pi / orientations
-    pieces = []
+    merged, weights, pieces = None, None, []
     for start in range(0, positions, chunk):
         delta = cameras[None] - targets[start:start + chunk, None]  # target → camera
-        distance = np.hypot(delta[..., 0], delta[..., 1])
-        towards = np.arctan2(delta[..., 1], delta[..., 0])
-        bearing = (towards + np.pi - yaws[None] + np.pi) % (2 * np.pi) - np.pi
-        seen = (distance < reach[None]) & (np.abs(bearing) < np.pi / 6)
-        pieces += [sp.csr_matrix(seen & (np.cos(towards - facing) > 0)) for facing in facings]
-    matrix = sp.vstack(pieces).tocsr().astype(np.float64)
-    problem = Problem.from_coverage(matrix, "fix", k=1, cameras=int(size // 2),
-                                    groups=locations)
-    return problem.collapsed()[0]
+        row, column = np.nonzero(np.hypot(delta[..., 0], delta[..., 1]) < reach[None])
+        pair = delta[row, column]
+        towards = np.arctan2(pair[:, 1], pair[:, 0])
+        bearing = (towards + np.pi - yaws[column] + np.pi) % (2 * np.pi) - np.pi
+        inside = np.abs(bearing) < np.pi / 6
+        row, column, towards = row[inside], column[inside], towards[inside]
+        # Row f·n + r: target position r of the chunk with facing f (chunk-major order).
+        front = np.cos(towards[None] - facings[:, None]) > 0
+        facing, which = np.nonzero(front)
+        n = len(delta)
+        pieces.append(sp.csr_matrix((np.ones(which.size), (facing * n + row[which],
+                                                            column[which])),
+                                    shape=(orientations * n, yaws.size)))
+        if sum(piece.shape[0] for piece in pieces) >= 2_000_000 or start + chunk >= positions:
+            # Collapse as we go (exact, and first-occurrence order is kept, so the result is
+            # the one-shot collapse) to bound the memory by the distinct rows.
+            blocks = ([merged] if merged is not None else []) + pieces
+            counts = np.concatenate(([weights] if weights is not None else [])
+                                    + [np.ones(piece.shape[0]) for piece in pieces])
+            partial = Problem.from_coverage(sp.vstack(blocks, format="csr"), "fix",
+                                            weights=counts).collapsed()[0]
+            merged, weights, pieces = partial.matrix, partial.weights, []
+    return Problem.from_coverage(merged, "fix", k=1, cameras=int(size // 2),
+                                 groups=locations, weights=weights)
 
 
-#: Target positions of `hall` giving about 10⁴, 10⁵ and 10⁶ collapsed rows.
-LARGE = {"hall ~10⁴ rows": 1_400, "hall ~10⁵ rows": 40_000}
-HUGE = {"hall ~10⁶ rows (80 m)": 400_000}
+#: `hall` parameters of the large instances (rows counted after collapsing). The 40 m hall
+#: saturates near 2·10⁵ distinct rows (400,000 positions × 16 facings collapse to 173,573),
+#: so the ~10⁶-row hall is 80 m square with 1,280 candidates of twice the reach.
+LARGE = {"hall ~10⁴ rows": {"positions": 1_400},
+         "hall ~10⁵ rows": {"positions": 40_000}}
+HUGE = {"hall ~10⁶ rows": {"positions": 800_000, "size": 80.0, "reach": 2.0}}
+
+
+def _isolated_child(kind: str, path: str, limit: float, memory_gib: float | None,
+                    connection) -> None:
+    """One timed run in a fresh process: warm-up on a small instance (imports, JIT, HiGHS's
+    threads, Pyomo's plugin), then the instance of ``path``; sends the run's dict with the
+    process's peak RSS. Above ``memory_gib`` of address space, allocations fail."""
+    if memory_gib is not None:
+        cap = int(memory_gib * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+    saved = np.load(path)
+    problem = Problem.from_coverage(
+        sp.csr_matrix((saved["data"], saved["indices"], saved["indptr"]),
+                      shape=tuple(saved["shape"])),
+        "fix", k=1, cameras=int(saved["cameras"]), groups=saved["groups"],
+        weights=saved["weights"])
+    small = synthetic(10)
+    try:
+        if kind == "chama":
+            solver = pyomo_solver_name()
+            run_chama(small, solver, 10.0)
+            run = run_chama(problem, solver, limit)
+        else:
+            run_camplan(small, 10.0, kind)
+            run = run_camplan(problem, limit, kind)
+            run.pop("trace")
+    except MemoryError:
+        run = {"seconds": None, "objective": None, "bound": None,
+               "status": f"out of memory (address space capped at {memory_gib:g} GiB)"}
+    run["peak_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    connection.send(run)
+
+
+def run_isolated(kind: str, path: str, limit: float, memory_gib: float | None,
+                 grace: float = 600.0) -> dict:
+    """``kind`` ("bip", "bip-benders" or "chama") on the saved instance ``path`` in a spawned
+    process, so that its peak memory is its own and an out-of-memory, a crash or a run past
+    ``limit + grace`` seconds is recorded as its status instead of ending the benchmark."""
+    context = multiprocessing.get_context("spawn")
+    receiver, sender = context.Pipe(duplex=False)
+    process = context.Process(target=_isolated_child,
+                              args=(kind, path, limit, memory_gib, sender))
+    started = time.perf_counter()
+    process.start()
+    sender.close()
+    run = None
+    try:
+        if receiver.poll(limit + grace):
+            run = receiver.recv()
+    except EOFError:  # the child died without answering
+        run = None
+    process.join(timeout=10)
+    if process.is_alive():
+        process.kill()
+        process.join()
+    if run is None:
+        status = (f"killed {limit + grace:g} s after the start" if process.exitcode in
+                  (-9, None) else f"crashed (exit code {process.exitcode}; out of memory?)")
+        run = {"seconds": time.perf_counter() - started, "objective": None, "bound": None,
+               "status": status, "peak_mib": None}
+    return run
+
+
+def save_instance(problem: Problem, path: str) -> None:
+    """What `_isolated_child` reads back: the (collapsed) matrix, weights, m and groups."""
+    matrix = problem.matrix.tocsr()
+    groups = np.full(problem.n_candidates, -1)
+    members = problem.groups.tocoo()
+    groups[members.col] = members.row
+    np.savez(path, data=matrix.data, indices=matrix.indices, indptr=matrix.indptr,
+             shape=np.array(matrix.shape), weights=problem.weights, groups=groups,
+             cameras=problem.cameras)
 
 
 def instances(names: list[str] | None, with_synthetic: bool,
@@ -212,10 +313,20 @@ def main() -> None:
     parser.add_argument("--studies", nargs="*", help="study names (default: all)")
     parser.add_argument("--no-synthetic", action="store_true")
     parser.add_argument("--no-studies", action="store_true")
-    parser.add_argument("--large", action="store_true", help="add the ~10⁴/10⁵-row halls")
-    parser.add_argument("--huge", action="store_true", help="also the ~10⁶-row hall")
-    parser.add_argument("--large-time-limit", type=float, default=300.0)
+    parser.add_argument("--large", action="store_true",
+                        help="instead: the ~10⁴/10⁵-row halls → results/vs_chama_large.md")
+    parser.add_argument("--huge", action="store_true", help="with --large: the ~10⁶-row hall")
+    parser.add_argument("--large-time-limit", type=float, default=300.0,
+                        help="bip-benders' limit on the halls (s)")
+    parser.add_argument("--huge-time-limit", type=float, default=600.0,
+                        help="bip-benders' limit on the ~10⁶-row hall (s)")
+    parser.add_argument("--max-others-limit", type=float, default=600.0,
+                        help="the most bip and chama get on a hall (s)")
+    parser.add_argument("--memory-limit", type=float, default=10.0,
+                        help="address space of each hall run (GiB)")
     args = parser.parse_args()
+    if args.large:
+        return main_large(args)
 
     import chama
     import pyomo.version
@@ -223,15 +334,6 @@ def main() -> None:
     solver = pyomo_solver_name()
     problems = [(name, problem, args.time_limit) for name, problem in
                 instances(args.studies, not args.no_synthetic, not args.no_studies)]
-    if args.large:
-        sizes = {**LARGE, **(HUGE if args.huge else {})}
-        for name, positions in sizes.items():
-            started = time.perf_counter()
-            problem = hall(positions, size=80.0 if "80 m" in name else 40.0)
-            print(f"{name}: {problem.n_targets} rows × {problem.n_candidates}, "
-                  f"{problem.matrix.nnz} non-zeros, built in "
-                  f"{time.perf_counter() - started:.0f} s", flush=True)
-            problems.append((name, problem, args.large_time_limit))
     # Warm-up on the smallest instance: imports, Pyomo's solver plugin, HiGHS's thread pool.
     smallest = min(problems, key=lambda item: item[1].matrix.nnz)[1]
     run_camplan(smallest, args.time_limit)
@@ -326,6 +428,121 @@ def main() -> None:
     write_result("vs_chama.md", "camplan vs chama (same coverage matrices)", body, __file__)
 
 
+#: bip and chama get at least this multiple of bip-benders' proof time on a hall, so that
+#: a stop at their limit shows a ratio ≥ RATIO (their proof would take longer than the limit).
+RATIO = 5.0
+
+#: Seconds past its limit after which a hall run is killed (chama's Pyomo model building is
+#: outside HiGHS's time limit).
+GRACE = 120.0
+
+
+def main_large(args: argparse.Namespace) -> None:
+    """The halls: bip-benders first, then bip and chama with a limit of at least RATIO × its
+    proof time; each run in its own process (peak memory, out-of-memory recorded)."""
+    import chama
+    import pyomo.version
+
+    began = time.perf_counter()
+    sizes = {**LARGE, **(HUGE if args.huge else {})}
+    rows, verdicts = [], []
+    with tempfile.TemporaryDirectory() as folder:
+        for name, parameters in sizes.items():
+            started = time.perf_counter()
+            problem = hall(**parameters)
+            built = time.perf_counter() - started
+            print(f"{name}: {problem.n_targets} rows × {problem.n_candidates}, "
+                  f"{problem.matrix.nnz} non-zeros, built in {built:.0f} s", flush=True)
+            path = os.path.join(folder, "hall.npz")
+            save_instance(problem, path)
+            limit = args.huge_time_limit if name in HUGE else args.large_time_limit
+            benders = run_isolated("bip-benders", path, limit, args.memory_limit, GRACE)
+            others_limit = limit
+            if benders["status"] == "optimal":
+                others_limit = max(others_limit, np.ceil(1.02 * RATIO * benders["seconds"]))
+            others_limit = min(others_limit, args.max_others_limit)
+            ours = run_isolated("bip", path, others_limit, args.memory_limit, GRACE)
+            theirs = run_isolated("chama", path, others_limit, args.memory_limit, GRACE)
+            rows.append(large_row(name, problem, parameters, built, limit,
+                                  others_limit, benders, ours, theirs))
+            verdicts.append(benders_verdict(problem, ours, benders, theirs))
+            print(" | ".join(str(v) for v in rows[-1]), flush=True)
+    minutes = (time.perf_counter() - began) / 60
+    met = [v for v in verdicts if v is not None]
+    body = "\n\n".join([
+        f"Run time of this benchmark: {minutes:.0f} min "
+        f"(`python benchmarks/vs_chama.py --large{' --huge' if args.huge else ''}`); "
+        f"machine load (os.getloadavg, 1/5/15 min) at the end: {load()}.",
+        "k = 1 FIX on synthetic halls (`hall` in the script: wall candidates, 60° field of "
+        "view, random reach, random target positions × 16 facings), collapsed before anyone "
+        "sees them, so all three solve the same rows. `bip-benders` (branch-and-Benders-cut "
+        "after Cordeau, Furini & Ljubić 2019, SCIP) runs first with a limit of "
+        f"{args.large_time_limit:g} s ({args.huge_time_limit:g} s on the ~10⁶-row hall); "
+        f"`bip` (compact model, HiGHS) and chama {chama.__version__} (Pyomo "
+        f"{pyomo.version.version}, HiGHS through `{pyomo_solver_name()}`) then get "
+        "max(that limit, "
+        f"{RATIO:g} × 1.02 × bip-benders' proof time), at most {args.max_others_limit:g} s. "
+        "So when they stop at that limit their proof would take longer than it, and the "
+        "ratio shown as '≥ x' is a lower bound (limit / bip-benders' seconds). A run still "
+        f"going {GRACE:g} s past its limit is killed and recorded so. Each run is a "
+        "fresh process (warmed up on a 10 m room first; timing from the `Problem`, for chama "
+        "from its input tables) with its address space capped at "
+        f"{args.memory_limit:g} GiB; 'peak MiB' is that process's peak resident memory, the "
+        "matrix included. Default relative gap 1e-4 everywhere.",
+        markdown_table(["instance", "rows × candidates", "non-zeros", "m", "build s",
+                        "limits s (benders / others)", "bip-benders: value / bound (status)",
+                        "bip-benders s", "bip-benders peak MiB", "bip: value / bound (status)",
+                        "bip s", "bip peak MiB", "chama: value / bound (status)", "chama s",
+                        "chama peak MiB", "bip s / benders s", "chama s / benders s",
+                        "result"], rows),
+        f"At ≥ 10⁵ rows, bip-benders proved the optimum at least {RATIO:g}× faster than both "
+        f"(a side stopped at its limit counts as slower only when that limit is ≥ {RATIO:g}× "
+        f"bip-benders' time) on {sum(met)} of {len(met)} instances. Where two sides proved "
+        "an optimum it is the same one, unless the row says otherwise.",
+    ])
+    write_result("vs_chama_large.md", "bip-benders vs bip and chama at 10⁴–10⁶ rows", body,
+                 __file__)
+
+
+def large_row(name: str, problem: Problem, parameters: dict, built: float,
+              benders_limit: float, others_limit: float, benders: dict, ours: dict,
+              theirs: dict) -> list:
+    def shown(run: dict) -> str:
+        value = "–" if run["objective"] is None else f"{run['objective']:g}"
+        bound = "–" if run["bound"] is None else f"{run['bound']:g}"
+        return f"{value} / {bound} ({run['status']})"
+
+    def ratio(run: dict) -> str:
+        if benders["status"] != "optimal" or not benders["seconds"]:
+            return "–"
+        if run["status"] == "optimal":
+            return f"{run['seconds'] / benders['seconds']:.2f}"
+        return f"≥ {others_limit / benders['seconds']:.2f}"
+
+    def peak(run: dict) -> str:
+        return "–" if run.get("peak_mib") is None else f"{run['peak_mib']:.0f}"
+
+    def seconds(run: dict) -> str:
+        return "–" if run["seconds"] is None else f"{run['seconds']:.2f}"
+
+    proved = [run for run in (ours, theirs) if run["status"] == "optimal"]
+    if benders["status"] == "optimal" and proved:
+        same = all(abs(run["objective"] - benders["objective"])
+                   <= 1e-6 * max(1.0, run["objective"]) for run in proved)
+        result = "same optimum" if same else "DIFFERENT optima"
+    elif benders["status"] == "optimal":
+        result = "only bip-benders proved it"
+    elif proved:
+        result = "bip-benders stopped at the limit, another side proved it"
+    else:
+        result = "nobody proved it"
+    return [name, f"{problem.n_targets} × {problem.n_candidates}", problem.matrix.nnz,
+            problem.cameras, f"{built:.0f}", f"{benders_limit:g} / {others_limit:g}",
+            shown(benders), seconds(benders), peak(benders), shown(ours), seconds(ours),
+            peak(ours), shown(theirs), seconds(theirs), peak(theirs), ratio(ours),
+            ratio(theirs), result]
+
+
 def load() -> str:
     return " / ".join(f"{value:.1f}" for value in os.getloadavg())
 
@@ -356,14 +573,16 @@ def benders_row(name: str, problem: Problem, limit: float, ours: dict, benders: 
 
 
 def benders_verdict(problem: Problem, ours: dict, benders: dict, theirs: dict) -> bool | None:
-    """At ≥ 10⁵ rows: did bip-benders prove the optimum ≥ 5× faster than both (a side that
-    stopped at the limit counts as slower)? None below 10⁵ rows."""
+    """At ≥ 10⁵ rows: did bip-benders prove the optimum ≥ RATIO× faster than both? A side
+    that stopped at its limit counts as slower only if it ran ≥ RATIO × bip-benders' time
+    (a crash or an out-of-memory counts as not proving). None below 10⁵ rows."""
     if problem.n_targets < 90_000:
         return None
     if benders["status"] != "optimal":
         return False
-    return all(other["status"] != "optimal" or other["seconds"] >= 5 * benders["seconds"]
-               for other in (ours, theirs))
+    return all((other["seconds"] or 0.0) >= RATIO * benders["seconds"]
+               if other["status"] == "optimal" or other["objective"] is not None
+               else True for other in (ours, theirs))
 
 
 if __name__ == "__main__":
