@@ -327,6 +327,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.large:
         return main_large(args)
+    began = time.perf_counter()
 
     import chama
     import pyomo.version
@@ -340,14 +341,13 @@ def main() -> None:
     run_camplan(smallest.replace(k=1), args.time_limit, "bip-benders")
     run_chama(smallest, solver, args.time_limit)
 
-    rows, verdicts, benders_rows, benders_verdicts = [], [], [], []
+    rows, verdicts, benders_rows = [], [], []
     for name, problem, limit in problems:
         ours = run_camplan(problem, limit)
         benders = run_camplan(problem, limit, "bip-benders") if problem.k == 1 else None
         theirs = run_chama(problem, solver, limit)
         if benders is not None:
             benders_rows.append(benders_row(name, problem, limit, ours, benders, theirs))
-            benders_verdicts.append(benders_verdict(problem, ours, benders, theirs))
             print(" | ".join(str(v) for v in benders_rows[-1]), flush=True)
         both_optimal = ours["status"] == "optimal" and theirs["status"] == "optimal"
         same = (ours["objective"] is not None
@@ -400,31 +400,29 @@ def main() -> None:
         "incumbents and bounds instead.",
     ])
     if benders_rows:
-        met = [v for v in benders_verdicts if v is not None]
         body += "\n\n" + "\n\n".join([
             "## k = 1: bip-benders against bip and chama",
             "`bip-benders` (branch-and-Benders-cut after Cordeau, Furini & Ljubić 2019: "
             "SCIP master with the candidate variables and one θ per block of rows, cuts "
             "separated combinatorially by a PySCIPOpt constraint handler) on the k = 1 "
-            "instances above, same time limit. The `hall` rows are the large instances "
-            "(rows counted after collapsing).",
+            "instances above, same time limit. The halls of 10⁴–10⁶ rows are in "
+            "`results/vs_chama_large.md` (`--large --huge`).",
             markdown_table(["instance", "rows × candidates", "limit s",
                             "bip: value / bound (status)", "bip s",
                             "bip-benders: value / bound (status)", "bip-benders s",
                             "chama: value / bound (status)", "chama s",
                             "bip s / benders s", "chama s / benders s", "result"],
                            benders_rows),
-            f"At ≥ 10⁵ rows, bip-benders proved the optimum at least 5× faster than both "
-            f"(or proved it where they stopped at the limit) on {sum(met)} of {len(met)} "
-            "instances. Where two sides proved an optimum it is the same one, unless the "
-            "row says otherwise.",
+            "Where two sides proved an optimum it is the same one, unless the row says "
+            "otherwise.",
         ])
     if args.no_studies or args.no_synthetic:
         skipped = [what for what, off in (("the bundled studies", args.no_studies),
                                           ("the synthetic rooms", args.no_synthetic)) if off]
         body += (f"\n\nThis run left out {' and '.join(skipped)} "
                  "(`--no-studies` / `--no-synthetic`).")
-    body += f"\n\nMachine load (os.getloadavg, 1/5/15 min) at the end: {load()}."
+    body += (f"\n\nRun time: {(time.perf_counter() - began) / 60:.0f} min. Machine load "
+             f"(os.getloadavg, 1/5/15 min) at the end: {load()}.")
     write_result("vs_chama.md", "camplan vs chama (same coverage matrices)", body, __file__)
 
 
