@@ -505,11 +505,6 @@ def main_large(args: argparse.Namespace) -> None:
 def large_row(name: str, problem: Problem, parameters: dict, built: float,
               benders_limit: float, others_limit: float, benders: dict, ours: dict,
               theirs: dict) -> list:
-    def shown(run: dict) -> str:
-        value = "–" if run["objective"] is None else f"{run['objective']:g}"
-        bound = "–" if run["bound"] is None else f"{run['bound']:g}"
-        return f"{value} / {bound} ({run['status']})"
-
     def ratio(run: dict) -> str:
         if benders["status"] != "optimal" or not benders["seconds"]:
             return "–"
@@ -523,6 +518,23 @@ def large_row(name: str, problem: Problem, parameters: dict, built: float,
     def seconds(run: dict) -> str:
         return "–" if run["seconds"] is None else f"{run['seconds']:.2f}"
 
+    result = benders_result(benders, ours, theirs)
+    return [name, f"{problem.n_targets} × {problem.n_candidates}", problem.matrix.nnz,
+            problem.cameras, f"{built:.0f}", f"{benders_limit:g} / {others_limit:g}",
+            shown(benders), seconds(benders), peak(benders), shown(ours), seconds(ours),
+            peak(ours), shown(theirs), seconds(theirs), peak(theirs), ratio(ours),
+            ratio(theirs), result]
+
+
+def shown(run: dict) -> str:
+    """'value / bound (status)' of a run."""
+    value = "–" if run["objective"] is None else f"{run['objective']:g}"
+    bound = "–" if run["bound"] is None else f"{run['bound']:g}"
+    return f"{value} / {bound} ({run['status']})"
+
+
+def benders_result(benders: dict, ours: dict, theirs: dict) -> str:
+    """Who proved the optimum, and whether the proved optima agree."""
     proved = [run for run in (ours, theirs) if run["status"] == "optimal"]
     if benders["status"] == "optimal" and proved:
         same = all(abs(run["objective"] - benders["objective"])
@@ -534,11 +546,7 @@ def large_row(name: str, problem: Problem, parameters: dict, built: float,
         result = "bip-benders stopped at the limit, another side proved it"
     else:
         result = "nobody proved it"
-    return [name, f"{problem.n_targets} × {problem.n_candidates}", problem.matrix.nnz,
-            problem.cameras, f"{built:.0f}", f"{benders_limit:g} / {others_limit:g}",
-            shown(benders), seconds(benders), peak(benders), shown(ours), seconds(ours),
-            peak(ours), shown(theirs), seconds(theirs), peak(theirs), ratio(ours),
-            ratio(theirs), result]
+    return result
 
 
 def load() -> str:
@@ -547,22 +555,7 @@ def load() -> str:
 
 def benders_row(name: str, problem: Problem, limit: float, ours: dict, benders: dict,
                 theirs: dict) -> list:
-    def shown(run: dict) -> str:
-        value = "–" if run["objective"] is None else f"{run['objective']:g}"
-        bound = "–" if run["bound"] is None else f"{run['bound']:g}"
-        return f"{value} / {bound} ({run['status']})"
-
-    proved = [run for run in (ours, theirs) if run["status"] == "optimal"]
-    if benders["status"] == "optimal" and proved:
-        same = all(abs(run["objective"] - benders["objective"])
-                   <= 1e-6 * max(1.0, run["objective"]) for run in proved)
-        result = "same optimum" if same else "DIFFERENT optima"
-    elif benders["status"] == "optimal":
-        result = "only bip-benders proved it"
-    elif proved:
-        result = "bip-benders stopped at the limit, another side proved it"
-    else:
-        result = "nobody proved it"
+    result = benders_result(benders, ours, theirs)
     return [name, f"{problem.n_targets} × {problem.n_candidates}", f"{limit:g}", shown(ours),
             f"{ours['seconds']:.2f}", shown(benders), f"{benders['seconds']:.2f}",
             shown(theirs), f"{theirs['seconds']:.2f}",
