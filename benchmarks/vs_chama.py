@@ -437,10 +437,8 @@ GRACE = 120.0
 
 def main_large(args: argparse.Namespace) -> None:
     """The halls: bip-benders first, then bip and chama with a limit of at least RATIO × its
-    proof time; each run in its own process (peak memory, out-of-memory recorded)."""
-    import chama
-    import pyomo.version
-
+    proof time; each run in its own process (peak memory, out-of-memory recorded). The
+    results file is rewritten after every hall."""
     began = time.perf_counter()
     sizes = {**LARGE, **(HUGE if args.huge else {})}
     rows, verdicts = [], []
@@ -465,10 +463,21 @@ def main_large(args: argparse.Namespace) -> None:
                                   others_limit, benders, ours, theirs))
             verdicts.append(benders_verdict(problem, ours, benders, theirs))
             print(" | ".join(str(v) for v in rows[-1]), flush=True)
-    minutes = (time.perf_counter() - began) / 60
+            pending = [other for other in sizes if other not in
+                       [row[0] for row in rows]]
+            write_large(args, rows, verdicts, (time.perf_counter() - began) / 60, pending)
+
+
+def write_large(args: argparse.Namespace, rows: list, verdicts: list, minutes: float,
+                pending: list[str]) -> None:
+    """results/vs_chama_large.md from the halls run so far (``pending``: not yet run)."""
+    import chama
+    import pyomo.version
+
     met = [v for v in verdicts if v is not None]
     body = "\n\n".join([
-        f"Run time of this benchmark: {minutes:.0f} min "
+        (f"PARTIAL: {', '.join(pending)} not run yet; " if pending else "")
+        + f"Run time of this benchmark: {minutes:.0f} min "
         f"(`python benchmarks/vs_chama.py --large{' --huge' if args.huge else ''}`); "
         f"machine load (os.getloadavg, 1/5/15 min) at the end: {load()}.",
         "k = 1 FIX on synthetic halls (`hall` in the script: wall candidates, 60° field of "
@@ -510,7 +519,9 @@ def large_row(name: str, problem: Problem, parameters: dict, built: float,
             return "–"
         if run["status"] == "optimal":
             return f"{run['seconds'] / benders['seconds']:.2f}"
-        return f"≥ {others_limit / benders['seconds']:.2f}"
+        if run["objective"] is not None or run["status"].startswith("killed"):
+            return f"≥ {others_limit / benders['seconds']:.2f}"  # it ran to its limit
+        return "–"  # out of memory or crashed: no time to compare
 
     def peak(run: dict) -> str:
         return "–" if run.get("peak_mib") is None else f"{run['peak_mib']:.0f}"
