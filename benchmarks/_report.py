@@ -42,14 +42,24 @@ def machine() -> str:
             f"{platform.python_version()}, numpy {np.__version__}")
 
 
-def write_result(name: str, title: str, body: str, script: str) -> Path:
-    """Write ``results/NAME`` atomically with a title, the machine line, the script's run time
-    and the load averages when written (the 5- and 15-minute ones cover most runs); print it.
-    ``script`` is the benchmark's ``__file__``."""
+def machine_and_load() -> str:
+    """'Machine: …; load average (1 / 5 / 15 min) when written: …' (the 5- and 15-minute
+    averages cover most runs)."""
     load = " / ".join(f"{value:.1f}" for value in os.getloadavg())
-    text = (f"# {title}\n\nMachine: {machine()}; load average (1 / 5 / 15 min) when written: "
-            f"{load} on {os.cpu_count()} cores. Produced by "
-            f"`python benchmarks/{Path(script).name}` in {time.perf_counter() - STARTED:.0f} s."
+    return (f"Machine: {machine()}; load average (1 / 5 / 15 min) when written: {load} on "
+            f"{os.cpu_count()} cores")
+
+
+def run_seconds() -> float:
+    """Seconds since the benchmark imported this module (about its run time)."""
+    return time.perf_counter() - STARTED
+
+
+def write_result(name: str, title: str, body: str, script: str) -> Path:
+    """Write ``results/NAME`` atomically with a title, `machine_and_load` and the script's run
+    time; print it too. ``script`` is the benchmark's ``__file__``."""
+    text = (f"# {title}\n\n{machine_and_load()}. Produced by "
+            f"`python benchmarks/{Path(script).name}` in {run_seconds():.0f} s."
             f"\n\n{body.strip()}\n")
     path = write_text(RESULTS / name, text)
     print(text)

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
+from _report import machine_and_load, run_seconds
 from scipy.spatial import cKDTree
 
 from camplan.atomic import write_text
@@ -194,6 +195,8 @@ def main() -> None:
     rows = [run_case(*case, args.swap_limit, args.anneal_seconds)
             for case in (CASES[:2] if args.quick else CASES)]
     text = report(rows)
+    title, rest = text.split("\n\n", 1)
+    text = f"{title}\n\n{machine_and_load()}; run time {run_seconds():.0f} s.\n\n{rest}"
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_text(args.out, text)
