@@ -489,8 +489,9 @@ def write_large(args: argparse.Namespace, rows: list, verdicts: list, minutes: f
         f"{pyomo.version.version}, HiGHS through `{pyomo_solver_name()}`) then get "
         "max(that limit, "
         f"{RATIO:g} × 1.02 × bip-benders' proof time), at most {args.max_others_limit:g} s. "
-        "So when they stop at that limit their proof would take longer than it, and the "
-        "ratio shown as '≥ x' is a lower bound (limit / bip-benders' seconds). A run still "
+        "So when they stop at that limit their proof would take longer than the seconds "
+        "they ran, and the ratio shown as '≥ x' is a lower bound (their seconds / "
+        "bip-benders' seconds). A run still "
         f"going {GRACE:g} s past its limit is killed and recorded so. Each run is a "
         "fresh process (warmed up on a 10 m room first; timing from the `Problem`, for chama "
         "from its input tables) with its address space capped at "
@@ -520,7 +521,9 @@ def large_row(name: str, problem: Problem, parameters: dict, built: float,
         if run["status"] == "optimal":
             return f"{run['seconds'] / benders['seconds']:.2f}"
         if run["objective"] is not None or run["status"].startswith("killed"):
-            return f"≥ {others_limit / benders['seconds']:.2f}"  # it ran to its limit
+            # It ran this long without a proof (HiGHS may stop a little before the limit we
+            # gave, on its own clock), so its proof would take longer.
+            return f"≥ {run['seconds'] / benders['seconds']:.2f}"
         return "–"  # out of memory or crashed: no time to compare
 
     def peak(run: dict) -> str:
