@@ -203,7 +203,8 @@ def hall(positions: int, size: float = 40.0, orientations: int = 16, seed: int =
 
 #: `hall` parameters of the large instances (rows counted after collapsing). The 40 m hall
 #: saturates near 2·10⁵ distinct rows (400,000 positions × 16 facings collapse to 173,573),
-#: so the ~10⁶-row hall is 80 m square with 1,280 candidates of twice the reach.
+#: so the ~10⁶-row hall is 80 m square with 1,280 candidates of twice the reach (800,000
+#: positions give 668,694 rows, 21.3 M non-zeros, built in ~5 min at load 7).
 LARGE = {"hall ~10⁴ rows": {"positions": 1_400},
          "hall ~10⁵ rows": {"positions": 40_000}}
 HUGE = {"hall ~10⁶ rows": {"positions": 800_000, "size": 80.0, "reach": 2.0}}
