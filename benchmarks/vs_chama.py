@@ -549,7 +549,13 @@ def shown(run: dict) -> str:
 
 
 def benders_result(benders: dict, ours: dict, theirs: dict) -> str:
-    """Who proved the optimum, and whether the proved optima agree."""
+    """Who proved the optimum, and whether the proved optima agree. An 'optimal' whose bound
+    lies below its own value (bip on the ~10⁶-row hall) is no proof."""
+    invalid = [run for run in (ours, theirs) if run["status"] == "optimal"
+               and run["bound"] is not None and run["objective"] is not None
+               and run["bound"] < run["objective"] - 1e-6 * max(1.0, abs(run["objective"]))]
+    if invalid:
+        return "INVALID: a side reports optimal with its bound below its value"
     proved = [run for run in (ours, theirs) if run["status"] == "optimal"]
     if benders["status"] == "optimal" and proved:
         same = all(abs(run["objective"] - benders["objective"])
