@@ -203,7 +203,8 @@ def hall(positions: int, size: float = 40.0, orientations: int = 16, seed: int =
 
 #: `hall` parameters of the large instances (rows counted after collapsing). The 40 m hall
 #: saturates near 2·10⁵ distinct rows (400,000 positions × 16 facings collapse to 173,573),
-#: so the ~10⁶-row hall is 80 m square with 1,280 candidates of twice the reach.
+#: so the ~10⁶-row hall is 80 m square with 1,280 candidates of twice the reach (800,000
+#: positions give 668,694 rows, 21.3 M non-zeros, built in ~5 min at load 7).
 LARGE = {"hall ~10⁴ rows": {"positions": 1_400},
          "hall ~10⁵ rows": {"positions": 40_000}}
 HUGE = {"hall ~10⁶ rows": {"positions": 800_000, "size": 80.0, "reach": 2.0}}
@@ -489,8 +490,9 @@ def write_large(args: argparse.Namespace, rows: list, verdicts: list, minutes: f
         f"{pyomo.version.version}, HiGHS through `{pyomo_solver_name()}`) then get "
         "max(that limit, "
         f"{RATIO:g} × 1.02 × bip-benders' proof time), at most {args.max_others_limit:g} s. "
-        "So when they stop at that limit their proof would take longer than it, and the "
-        "ratio shown as '≥ x' is a lower bound (limit / bip-benders' seconds). A run still "
+        "So when they stop at that limit their proof would take longer than the seconds "
+        "they ran, and the ratio shown as '≥ x' is a lower bound (their seconds / "
+        "bip-benders' seconds). A run still "
         f"going {GRACE:g} s past its limit is killed and recorded so. Each run is a "
         "fresh process (warmed up on a 10 m room first; timing from the `Problem`, for chama "
         "from its input tables) with its address space capped at "
@@ -520,7 +522,9 @@ def large_row(name: str, problem: Problem, parameters: dict, built: float,
         if run["status"] == "optimal":
             return f"{run['seconds'] / benders['seconds']:.2f}"
         if run["objective"] is not None or run["status"].startswith("killed"):
-            return f"≥ {others_limit / benders['seconds']:.2f}"  # it ran to its limit
+            # It ran this long without a proof (HiGHS may stop a little before the limit we
+            # gave, on its own clock), so its proof would take longer.
+            return f"≥ {run['seconds'] / benders['seconds']:.2f}"
         return "–"  # out of memory or crashed: no time to compare
 
     def peak(run: dict) -> str:
@@ -545,7 +549,13 @@ def shown(run: dict) -> str:
 
 
 def benders_result(benders: dict, ours: dict, theirs: dict) -> str:
-    """Who proved the optimum, and whether the proved optima agree."""
+    """Who proved the optimum, and whether the proved optima agree. An 'optimal' whose bound
+    lies below its own value (bip on the ~10⁶-row hall) is no proof."""
+    invalid = [run for run in (ours, theirs) if run["status"] == "optimal"
+               and run["bound"] is not None and run["objective"] is not None
+               and run["bound"] < run["objective"] - 1e-6 * max(1.0, abs(run["objective"]))]
+    if invalid:
+        return "INVALID: a side reports optimal with its bound below its value"
     proved = [run for run in (ours, theirs) if run["status"] == "optimal"]
     if benders["status"] == "optimal" and proved:
         same = all(abs(run["objective"] - benders["objective"])
