@@ -255,3 +255,21 @@ def test_lp_rounding_bridges_connectivity_on_min():
     result = solvers.solve(problem, "lp")
     assert result.status in ("feasible", "optimal"), result.message
     np.testing.assert_array_equal(result.chosen, np.arange(6))
+
+
+@pytest.mark.parametrize("name", ["fix-k1", "min-k1-costs"])
+def test_a_bound_the_placement_beats_is_dropped_and_optimal_is_not_claimed(name):
+    # the rule every solver's result goes through (Solver.finish): a backend that says
+    # "optimal" with a bound on the wrong side of its own feasible placement has no proof
+    from camplan.solvers.termination import Clock
+
+    problem = instance(name)
+    exact = solvers.solve(problem, solver="bip")
+    wrong_side = -1.0 if problem.sense == "fix" else 1.0
+    solver = solvers.get_solver("bip")()
+    result = solver.finish(problem, Clock(), exact.chosen, "optimal",
+                           bound=exact.objective + wrong_side * 5.0)
+    assert (result.status, result.bound, result.gap) == ("feasible", None, None)
+    assert result.objective == exact.objective and "wrong side" in result.message
+    within = solver.finish(problem, Clock(), exact.chosen, "optimal", bound=exact.objective)
+    assert (within.status, within.bound) == ("optimal", exact.objective)

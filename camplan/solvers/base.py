@@ -51,6 +51,11 @@ STATUSES = ("optimal", "feasible", "time_limit", "interrupted", "infeasible", "e
 #: Statuses of a solve cut short by a stopping rule.
 STOPPED = ("time_limit", "interrupted")
 
+#: Slack, in objective units (relative above 1), of the bound rules: a bound within it of an
+#: integer is rounded to that integer on an integer-valued objective, and a bound is
+#: contradicted by the placement only when it is more than this on the wrong side of its value.
+BOUND_TOLERANCE = 1e-6
+
 
 class SolverUnavailableError(RuntimeError):
     """The solver's optional backend is not installed or cannot run here."""
@@ -243,8 +248,9 @@ class Solver:
 
         A placement that violates a constraint is never reported as a solution: with status
         optimal/feasible it becomes "error", with a stopped status it is reported without
-        objective. A "time_limit" or "feasible" status of a solve that the clock saw
-        interrupted becomes "interrupted".
+        objective. A bound the placement contradicts (`_contradicted`) is dropped, and
+        "optimal" becomes "feasible". A "time_limit" or "feasible" status of a solve that the
+        clock saw interrupted becomes "interrupted".
         """
         if status not in STATUSES:
             raise ValueError(f"unknown status {status!r}")
@@ -266,6 +272,15 @@ class Solver:
             bound = _tightened(problem, float(bound))
         else:
             bound = None
+        if _contradicted(problem, bound, objective):
+            # a feasible placement beats the "bound": the backend's proof is wrong (seen from
+            # HiGHS on a 668,694-row FIX instance near a 10 GiB memory cap), so nothing is claimed
+            message = "; ".join(filter(None, [
+                message, f"the backend's bound {bound:.10g} is on the wrong side of the "
+                f"placement's value {objective:.10g}: no bound is reported"]))
+            bound = None
+            if status == "optimal":
+                status = "feasible"
         gap = relative_gap(bound, objective)
         trace = list(trace or [])
         if objective is not None or bound is not None:
@@ -297,6 +312,15 @@ def _tightened(problem: Problem, bound: float) -> float:
     if problem.sense == "fix":
         integral = (problem.localization is None and float(problem.penalty).is_integer()
                     and np.all(np.mod(problem.weights, 1) == 0))
-        return float(math.floor(bound + 1e-6)) if integral else bound
+        return float(math.floor(bound + BOUND_TOLERANCE)) if integral else bound
     integral = bool(np.all(np.mod(problem.costs, 1) == 0))
-    return float(math.ceil(bound - 1e-6)) if integral else bound
+    return float(math.ceil(bound - BOUND_TOLERANCE)) if integral else bound
+
+
+def _contradicted(problem: Problem, bound: float | None, objective: float | None) -> bool:
+    """True when a feasible placement's ``objective`` is beyond the claimed ``bound`` (above it
+    for FIX, below it for MIN) by more than :data:`BOUND_TOLERANCE` (relative above 1)."""
+    if bound is None or objective is None:
+        return False
+    slack = BOUND_TOLERANCE * max(1.0, abs(objective))
+    return objective > bound + slack if problem.sense == "fix" else objective < bound - slack
