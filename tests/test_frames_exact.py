@@ -139,11 +139,6 @@ def test_continuous_zoom_algorithms_agree_and_beat_every_discretisation(instance
     assert on_grid.value <= best.value + 1e-9 * (1 + best.value)
 
 
-@pytest.mark.xfail(strict=True, reason="vc-ic and vc-ic-ds miss the optimum at z = the two "
-                   "requests' shared z (0.61049 at z_max instead of 0.62094; bvc finds it, so "
-                   "does vc-ic-ds without the second request): a bug in the incremental "
-                   "sweep, found by hypothesis (test_frames_approx) and left to the frames "
-                   "code's owner")
 def test_incremental_sweeps_find_the_optimum_at_a_shared_request_zoom():
     requests = Requests(np.array([-2.394600622182508, -3.907482230507106]),
                         np.array([-1.582517582059984, -2.9306116728803295]),
@@ -152,10 +147,66 @@ def test_incremental_sweeps_find_the_optimum_at_a_shared_request_zoom():
                         np.array([1.953741115253553, 1.953741115253553]), np.zeros(2))
     camera = Camera(pan=(0.0, 0.0), tilt=(0.0, 0.0), zoom=(1.0, 2.0), aspect=(4.0, 3.0))
     kwargs = dict(metric="iom", b=1.0, weights=np.array([1.0, 0.0]))
+    # found by hypothesis: request 0's critical z (iom: sqrt(area/12)) lies one ulp below
+    # request 1's edge crossings, and the midpoint of that one-ulp segment rounded onto its
+    # left end, so the incremental sweeps kept request 0 undiscounted up to z_max
     best = ZOOM_METHODS["bvc"](requests, camera, **kwargs)
-    assert best.frame.z == requests.z[0]
+    assert best.frame.z == pytest.approx(requests.z[0], rel=1e-12)
+    assert best.value == pytest.approx(0.6209356603775437, rel=1e-12)
     for name in ("vc-ic", "vc-ic-ds"):
-        assert _close(ZOOM_METHODS[name](requests, camera, **kwargs).value, best.value), name
+        for prune in (True, False):
+            solution = ZOOM_METHODS[name](requests, camera, prune=prune, **kwargs)
+            assert _close(solution.value, best.value), (name, prune)
+
+
+@st.composite
+def near_ties(draw):
+    """Critical z's that coincide or are one ulp apart, zero weights, single-point ranges.
+
+    Every request's desired size is one shared z give or take an ulp, and about half the
+    rectangles are frames of that size centred on the range's corner (their edge crossings,
+    and iom's sqrt(area/12), fall within rounding of it); the others are frames of any size,
+    so a request's last event can be its discount's, right before another's (the miss the
+    incremental sweeps had: a one-ulp segment whose midpoint rounded onto its left end)."""
+    x, y = draw(st.floats(-5.0, 5.0)), draw(st.floats(-5.0, 5.0))
+    pan = (x, x + draw(st.sampled_from([0.0, 0.0, 0.5, 2.0])))
+    tilt = (y, y + draw(st.sampled_from([0.0, 0.0, 0.5, 2.0])))
+    z_min = draw(st.floats(0.5, 3.0))
+    camera = Camera(pan=pan, tilt=tilt, zoom=(z_min, z_min * draw(st.sampled_from([1.5, 2.0]))))
+    shared = draw(st.floats(*camera.zoom))
+    frames = []
+    for _ in range(draw(st.integers(2, 4))):
+        size = shared if draw(st.booleans()) else draw(st.floats(0.3 * z_min, 2.5 * z_min))
+        centre = (x, y) if draw(st.booleans()) else (draw(st.floats(x - 4.0, x + 4.0)),
+                                                     draw(st.floats(y - 3.0, y + 3.0)))
+        frames.append((*centre, size))
+    rects = Requests.from_frames(frames)
+    ulps = np.array(draw(st.lists(st.sampled_from([-1, 0, 1]), min_size=len(frames),
+                                  max_size=len(frames))))
+    requests = Requests(rects.x0, rects.y0, rects.x1, rects.y1,
+                        shared + ulps * np.spacing(shared), rects.u)
+    weights = draw(st.lists(st.sampled_from([0.0, 1.0]), min_size=len(frames),
+                            max_size=len(frames)))
+    return requests, camera, np.array(weights)
+
+
+@settings(max_examples=300, **SETTINGS)
+@given(near_ties(), st.sampled_from(["iom", "giom", "crr"]), st.sampled_from([1.0, 2.0, math.inf]))
+def test_incremental_sweeps_equal_bvc_on_near_ties_zero_weights_and_point_ranges(instance,
+                                                                                metric, b):
+    requests, camera, weights = instance
+    kwargs = dict(metric=metric, b=b, weights=weights)
+    best = ZOOM_METHODS["bvc"](requests, camera, prune=False, **kwargs)
+    # independent of the sweep: the plateau-vertex optimum at every request's critical z
+    _, z_eff, _ = resolution_form(requests, metric, b, weights, camera.aspect)
+    levels = np.unique(np.clip([*z_eff, *camera.zoom], *camera.zoom))
+    fixed = corners(requests, Camera(pan=camera.pan, tilt=camera.tilt, zoom_levels=levels),
+                    **kwargs)
+    assert fixed.value <= best.value + 1e-9 * (1.0 + best.value)
+    for name in ("vc-ic", "vc-ic-ds"):
+        for prune in (True, False):
+            solution = ZOOM_METHODS[name](requests, camera, prune=prune, **kwargs)
+            assert _close(solution.value, best.value), (name, prune)
 
 
 def test_degenerate_cases_by_hand():

@@ -115,17 +115,31 @@ def _real_roots(c, degree, zl, zr, out):
 
 @njit(cache=True, nogil=True)
 def _piece(e, s0, s1, r0, r1, zm):
-    """Overlap length on one axis as p + q·z on the segment containing zm."""
-    if e + s1 * zm < r1:
-        hc, hs = e, s1
+    """Overlap length on one axis as p + q·z on the segment containing zm.
+
+    The frame's edges are X0 = e + s0·z (s0 ≤ 0) and X1 = e + s1·z (s1 ≥ 0). Every branch
+    compares zm with a crossing z = (edge − e)/s, the very number `_events` lists, so a
+    request's piece changes exactly at its own events: comparing positions instead can
+    disagree with the event by rounding, and the incremental sweeps would keep that stale
+    piece until the request's next event. A crossing at z ≤ zm counts as passed (the length
+    is continuous there).
+    """
+    if s1 > 0.0:
+        high_clamped = (r1 - e) / s1 <= zm
+        overlaps = (r0 - e) / s1 <= zm
     else:
-        hc, hs = r1, 0.0
-    if e + s0 * zm > r0:
-        lc, ls = e, s0
+        high_clamped = e >= r1
+        overlaps = e > r0
+    if s0 < 0.0:
+        low_clamped = (r0 - e) / s0 <= zm
+        overlaps = overlaps and (r1 - e) / s0 <= zm
     else:
-        lc, ls = r0, 0.0
-    if (hc + hs * zm) - (lc + ls * zm) <= 0.0:
+        low_clamped = e <= r0
+        overlaps = overlaps and e < r1
+    if not overlaps:
         return 0.0, 0.0
+    hc, hs = (r1, 0.0) if high_clamped else (e, s1)
+    lc, ls = (r0, 0.0) if low_clamped else (e, s0)
     return hc - lc, hs - ls
 
 
@@ -147,16 +161,20 @@ def _merge(za, oa, zb, ob):
 
 @njit(cache=True, nogil=True)
 def _stream(edges, owner, e, slope, zlo, zhi):
-    """Crossings z = (edge − e)/slope in (zlo, zhi), ascending, read off sorted edges."""
-    if slope > 0:
-        start = np.searchsorted(edges, e + slope * zlo, side="right")
-        stop = np.searchsorted(edges, e + slope * zhi, side="left")
-        idx = np.arange(start, stop)
-    else:
-        start = np.searchsorted(edges, e + slope * zhi, side="right")
-        stop = np.searchsorted(edges, e + slope * zlo, side="left")
-        idx = np.arange(stop - 1, start - 1, -1)
-    return (edges[idx] - e) / slope, owner[idx]
+    """Crossings z = (edge − e)/slope in (zlo, zhi), ascending, read off sorted edges.
+
+    The search runs in edge space, where rounding can put an edge on the other side of
+    zlo or zhi than its z; so it is widened and the crossings are kept by z itself (z is
+    monotone in the edge, so the kept ones stay sorted).
+    """
+    near, far = e + slope * zlo, e + slope * zhi
+    pad = 1e-9 * (abs(e) + abs(slope) * zhi)
+    start = np.searchsorted(edges, min(near, far) - pad, side="left")
+    stop = np.searchsorted(edges, max(near, far) + pad, side="right")
+    idx = np.arange(start, stop) if slope > 0 else np.arange(stop - 1, start - 1, -1)
+    z = (edges[idx] - e) / slope
+    keep = (z > zlo) & (z < zhi)
+    return z[keep], owner[idx[keep]]
 
 
 @njit(cache=True, nogil=True)
@@ -305,7 +323,11 @@ def sweep_families(mode, prune, order, lows, highs, bounds, xa, xs0, xs1, ya, ys
         start = 0
         recompute_all = True
         while True:
+            # zm in [z_cur, z_next): the state there is the segment's (events ≤ z_cur passed)
+            # even when z_next is one ulp above z_cur and the midpoint rounds onto z_next
             zm = 0.5 * (z_cur + z_next)
+            if zm >= z_next:
+                zm = z_cur
             if recompute_all or mode == 0:
                 g[:] = 0.0
                 first, last = 0, n
@@ -319,7 +341,9 @@ def sweep_families(mode, prune, order, lows, highs, bounds, xa, xs0, xs1, ya, ys
                                                 g[w + 2] - part[i, 2])
                 px, qx = _piece(ex, sx0, sx1, rx0[i], rx1[i], zm)
                 py, qy = _piece(ey, sy0, sy1, ry0[i], ry1[i], zm)
-                full[i] = zm <= ze[i]
+                # past z_i from z_i on, as for the geometric events; only the point z = zlo
+                # of b = inf is evaluated at z_i itself, where the discount is still 1
+                full[i] = zm < ze[i] or (zm == ze[i] and z_next == z_cur)
                 scale = k[i] if full[i] else (0.0 if b_inf else k[i] * zeb[i])
                 part[i, 0] = scale * px * py
                 part[i, 1] = scale * (px * qy + qx * py)
