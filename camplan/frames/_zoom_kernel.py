@@ -114,32 +114,38 @@ def _real_roots(c, degree, zl, zr, out):
 
 
 @njit(cache=True, nogil=True)
-def _piece(e, s0, s1, r0, r1, zm):
-    """Overlap length on one axis as p + q·z on the segment containing zm.
+def _crossings(e, s0, s1, r0, r1, out):
+    """Where one axis's frame edges cross each request's edges, per request: out (n, 4).
 
-    The frame's edges are X0 = e + s0·z (s0 ≤ 0) and X1 = e + s1·z (s1 ≥ 0). Every branch
-    compares zm with a crossing z = (edge − e)/s, the very number `_events` lists, so a
-    request's piece changes exactly at its own events: comparing positions instead can
-    disagree with the event by rounding, and the incremental sweeps would keep that stale
-    piece until the request's next event. A crossing at z ≤ zm counts as passed (the length
-    is continuous there).
+    The frame's edges are X0 = e + s0·z (s0 ≤ 0) and X1 = e + s1·z (s1 ≥ 0); row i holds
+    the z from which X1 > r0, X1 ≥ r1, X0 < r1 and X0 ≤ r0, each (edge − e)/s — the very
+    numbers the events are — or −inf / +inf (always / never) for an edge that does not move.
+    Deciding a request's piece by these numbers, not by comparing positions (which rounding
+    can put on the other side of an event), changes it exactly at its own events, which the
+    incremental sweeps rely on.
     """
-    if s1 > 0.0:
-        high_clamped = (r1 - e) / s1 <= zm
-        overlaps = (r0 - e) / s1 <= zm
-    else:
-        high_clamped = e >= r1
-        overlaps = e > r0
-    if s0 < 0.0:
-        low_clamped = (r0 - e) / s0 <= zm
-        overlaps = overlaps and (r1 - e) / s0 <= zm
-    else:
-        low_clamped = e <= r0
-        overlaps = overlaps and e < r1
-    if not overlaps:
+    for i in range(r0.size):
+        if s1 > 0.0:
+            out[i, 0], out[i, 1] = (r0[i] - e) / s1, (r1[i] - e) / s1
+        else:
+            out[i, 0] = -np.inf if e > r0[i] else np.inf
+            out[i, 1] = -np.inf if e >= r1[i] else np.inf
+        if s0 < 0.0:
+            out[i, 2], out[i, 3] = (r1[i] - e) / s0, (r0[i] - e) / s0
+        else:
+            out[i, 2] = -np.inf if e < r1[i] else np.inf
+            out[i, 3] = -np.inf if e <= r0[i] else np.inf
+
+
+@njit(cache=True, nogil=True)
+def _piece(e, s0, s1, r0, r1, cross, zm):
+    """Overlap length on one axis as p + q·z on the segment containing zm; ``cross`` is the
+    request's row of `_crossings` (a crossing at z ≤ zm counts as passed: the length is
+    continuous there)."""
+    if zm < cross[0] or zm < cross[2]:
         return 0.0, 0.0
-    hc, hs = (r1, 0.0) if high_clamped else (e, s1)
-    lc, ls = (r0, 0.0) if low_clamped else (e, s0)
+    hc, hs = (r1, 0.0) if cross[1] <= zm else (e, s1)
+    lc, ls = (r0, 0.0) if cross[3] <= zm else (e, s0)
     return hc - lc, hs - ls
 
 
@@ -164,17 +170,26 @@ def _stream(edges, owner, e, slope, zlo, zhi):
     """Crossings z = (edge − e)/slope in (zlo, zhi), ascending, read off sorted edges.
 
     The search runs in edge space, where rounding can put an edge on the other side of
-    zlo or zhi than its z; so it is widened and the crossings are kept by z itself (z is
-    monotone in the edge, so the kept ones stay sorted).
+    zlo or zhi than its z; so it is widened and trimmed by z itself (z is monotone in the
+    edge), giving exactly the `_crossings` values in (zlo, zhi).
     """
     near, far = e + slope * zlo, e + slope * zhi
     pad = 1e-9 * (abs(e) + abs(slope) * zhi)
-    start = np.searchsorted(edges, min(near, far) - pad, side="left")
-    stop = np.searchsorted(edges, max(near, far) + pad, side="right")
-    idx = np.arange(start, stop) if slope > 0 else np.arange(stop - 1, start - 1, -1)
-    z = (edges[idx] - e) / slope
-    keep = (z > zlo) & (z < zhi)
-    return z[keep], owner[idx[keep]]
+    lo = np.searchsorted(edges, min(near, far) - pad, side="left")
+    hi = np.searchsorted(edges, max(near, far) + pad, side="right")
+    if slope > 0:  # z ascends with the edge: trim z ≤ zlo off the front, z ≥ zhi off the back
+        while lo < hi and (edges[lo] - e) / slope <= zlo:
+            lo += 1
+        while hi > lo and (edges[hi - 1] - e) / slope >= zhi:
+            hi -= 1
+        idx = np.arange(lo, hi)
+    else:
+        while lo < hi and (edges[lo] - e) / slope >= zhi:
+            lo += 1
+        while hi > lo and (edges[hi - 1] - e) / slope <= zlo:
+            hi -= 1
+        idx = np.arange(hi - 1, lo - 1, -1)
+    return (edges[idx] - e) / slope, owner[idx]
 
 
 @njit(cache=True, nogil=True)
@@ -188,7 +203,10 @@ def _push(z, o, t, value, owner, zlo, zhi):
 @njit(cache=True, nogil=True)
 def _events(mode, ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, ze, zlo, zhi,
             xe, xo, ye, yo, zs, zo):
-    """Sorted critical z values in (zlo, zhi) of one family and the request of each."""
+    """Sorted critical z values in (zlo, zhi) of one family and the request of each: the z_i
+    and every crossing (edge − e)/s, computed as `_crossings` computes it (bit for bit, which
+    the sweeps rely on; reading them from its table was measured slower); mode 2 merges the
+    same numbers from sorted edge lists."""
     if mode == 2:
         z, o = _stream(zs, zo, 0.0, 1.0, zlo, zhi)
         for e, s, edges, owner in ((ex, sx0, xe, xo), (ex, sx1, xe, xo),
@@ -197,7 +215,7 @@ def _events(mode, ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, ze, zlo, zhi,
                 za, oa = _stream(edges, owner, e, s, zlo, zhi)
                 z, o = _merge(z, o, za, oa)
         return z, o
-    n = rx0.size
+    n = ze.size
     z = np.empty(9 * n)
     o = np.empty(9 * n, dtype=np.int64)
     t = 0
@@ -295,6 +313,7 @@ def sweep_families(mode, prune, order, lows, highs, bounds, xa, xs0, xs1, ya, ys
     zeb = ze ** b if not b_inf else np.zeros(n)
     part = np.zeros((n, 3))
     full = np.zeros(n, dtype=np.bool_)
+    cross_x, cross_y = np.empty((n, 4)), np.empty((n, 4))
     g = np.zeros(6)
     roots = np.empty(3 if b_inf else int(b) + 3)
     best_x = best_y = best_z = np.nan
@@ -312,6 +331,8 @@ def sweep_families(mode, prune, order, lows, highs, bounds, xa, xs0, xs1, ya, ys
                                    b_inf, zlo, zhi, best)
             if zlo > zhi:
                 continue
+        _crossings(ex, sx0, sx1, rx0, rx1, cross_x)
+        _crossings(ey, sy0, sy1, ry0, ry1, cross_y)
         ez, eo = _events(mode, ex, sx0, sx1, ey, sy0, sy1, rx0, rx1, ry0, ry1, ze,
                          zlo, zhi, xe, xo, ye, yo, zs, zo)
         p = 0
@@ -339,8 +360,8 @@ def sweep_families(mode, prune, order, lows, highs, bounds, xa, xs0, xs1, ya, ys
                     w = 3 if full[i] else 0
                     g[w], g[w + 1], g[w + 2] = (g[w] - part[i, 0], g[w + 1] - part[i, 1],
                                                 g[w + 2] - part[i, 2])
-                px, qx = _piece(ex, sx0, sx1, rx0[i], rx1[i], zm)
-                py, qy = _piece(ey, sy0, sy1, ry0[i], ry1[i], zm)
+                px, qx = _piece(ex, sx0, sx1, rx0[i], rx1[i], cross_x[i], zm)
+                py, qy = _piece(ey, sy0, sy1, ry0[i], ry1[i], cross_y[i], zm)
                 # past z_i from z_i on, as for the geometric events; only the point z = zlo
                 # of b = inf is evaluated at z_i itself, where the discount is still 1
                 full[i] = zm < ze[i] or (zm == ze[i] and z_next == z_cur)
