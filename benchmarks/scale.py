@@ -154,17 +154,10 @@ def run_dense() -> dict:
 
 def _dense_study(spacing: float):
     """room10 with the dense visibility benchmark's cameras and a ``spacing`` m target grid."""
-    import camplan
-    from camplan.study import Study
-
     sys.path.insert(0, str(Path(__file__).parent))
-    from visibility import dense_room10
+    from visibility import dense_room10_study
 
-    spec = dense_room10(camplan.load_study(ENVIRONMENTS / "room10.yaml").spec)
-    sampling = spec.targets.sampling.model_copy(update={"spacing": spacing})
-    spec = spec.model_copy(update={"targets": spec.targets.model_copy(
-        update={"sampling": sampling})})
-    return Study.from_spec(spec, ENVIRONMENTS, name=f"room10-dense-{spacing:g}")
+    return dense_room10_study(spacing)
 
 
 def run_big(spacing: float) -> dict:

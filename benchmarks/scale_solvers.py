@@ -139,17 +139,10 @@ def _city(blocks: int, directory: Path):
 
 
 def _dense_room10(spacing: float):
-    import camplan
-    from camplan.study import Study
-
     sys.path.insert(0, str(Path(__file__).parent))
-    from visibility import dense_room10
+    from visibility import dense_room10_study
 
-    spec = dense_room10(camplan.load_study(ENVIRONMENTS / "room10.yaml").spec)
-    sampling = spec.targets.sampling.model_copy(update={"spacing": spacing})
-    spec = spec.model_copy(update={"targets": spec.targets.model_copy(
-        update={"sampling": sampling})})
-    return Study.from_spec(spec, ENVIRONMENTS, name=f"room10-dense-{spacing:g}")
+    return dense_room10_study(spacing)
 
 
 def part_city(blocks: int) -> dict:

@@ -53,12 +53,25 @@ def dense_office(spec: StudySpec) -> StudySpec:
     return spec.model_copy(update={"mounts": mounts, "targets": targets})
 
 
-def dense_room10_billion(spec: StudySpec) -> StudySpec:
-    """:func:`dense_room10` with a 0.07 m target grid: 8× the targets, ≥ 10^9 pairs."""
-    spec = dense_room10(spec)
-    sampling = spec.targets.sampling.model_copy(update={"spacing": BILLION_SPACING})
+def with_target_spacing(spec: StudySpec, spacing: float) -> StudySpec:
+    """``spec`` with its target grid at ``spacing`` metres (everything else kept)."""
+    sampling = spec.targets.sampling.model_copy(update={"spacing": spacing})
     return spec.model_copy(update={"targets": spec.targets.model_copy(
         update={"sampling": sampling})})
+
+
+def dense_room10_billion(spec: StudySpec) -> StudySpec:
+    """:func:`dense_room10` with a 0.07 m target grid: 8× the targets, ≥ 10^9 pairs."""
+    return with_target_spacing(dense_room10(spec), BILLION_SPACING)
+
+
+def dense_room10_study(spacing: float) -> Study:
+    """The bundled room10 with :func:`dense_room10`'s cameras and a ``spacing`` m target grid
+    (the scale benchmarks' matrices larger than memory)."""
+    environments = ROOT / "environments"
+    spec = with_target_spacing(dense_room10(load_study(environments / "room10.yaml").spec),
+                               spacing)
+    return Study.from_spec(spec, environments, name=f"room10-dense-{spacing:g}")
 
 
 #: target grid (m) of the ≥ 10^9-pair case
