@@ -191,6 +191,7 @@ class BuildContext:
 _DERIVED = ("half_w", "half_h", "fx", "fy", "d_min", "d_max", "theta_cos", "theta_sin",
             "view_start", "cos_limit", "box_lo", "box_hi")
 _BACKEND_CACHE: dict[str, OcclusionBackend] = {}
+_CACHE_LOCK = threading.Lock()
 
 
 def _bits_equal(a: np.ndarray, b: np.ndarray) -> bool:
@@ -217,7 +218,6 @@ def _unpack(packed: tuple, repeats: int = 0) -> np.ndarray:
     if kind == "steps":
         return np.arange(packed[2], dtype=np.int64) * packed[1]
     return packed[1]
-_CACHE_LOCK = threading.Lock()
 
 
 def _spans(offsets: np.ndarray, samples: int) -> list[tuple[int, int]]:
