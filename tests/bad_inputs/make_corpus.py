@@ -9,12 +9,10 @@ The test (tests/test_bad_inputs.py) runs every case through the CLI.
 from __future__ import annotations
 
 import copy
-import io
-import zipfile
 from pathlib import Path
 
-import numpy as np
 import yaml
+from matrix_cases import add_matrix_cases
 
 from camplan.yamlfile import parse_yaml
 
@@ -407,96 +405,7 @@ case("path_render_under_file", "path", ["render", STUDY, "{here}/files/"
 
 
 # ------------------------------------------------------------------ matrix files
-def matrix_case(name: str, arrays: dict | bytes, field: str) -> None:
-    path = FILES / f"{name}.npz"
-    if isinstance(arrays, bytes):
-        path.write_bytes(arrays)
-    else:
-        with open(path, "wb") as stream:
-            np.savez_compressed(stream, **arrays)
-    case(name, "matrix", ["optimize", STUDY, "--matrix", "{here}/files/" + path.name,
-                          "--samples", "200", "--out", "{tmp}/out"], field)
-
-
-def good_arrays() -> dict:
-    import camplan
-
-    study = camplan.load_study(HERE / "tiny.yaml")
-    buffer = FILES / "good_matrix.npz"
-    study.visibility(progress=False).save(buffer)
-    with np.load(buffer) as archive:
-        return {key: archive[key] for key in archive.files}
-
-
-def changed(**updates) -> dict:
-    arrays = {key: value.copy() for key, value in GOOD.items()}
-    for key, value in updates.items():
-        if value is DELETE:
-            del arrays[key]
-        else:
-            arrays[key] = value
-    return arrays
-
-
-FILES.mkdir(exist_ok=True)
-GOOD = good_arrays()
-indices = GOOD["indices"]
-matrix_case("matrix_negative_index", changed(indices=np.where(
-    np.arange(indices.size) == 3, -1, indices).astype(indices.dtype)), "indices")
-matrix_case("matrix_index_out_of_range", changed(indices=np.where(
-    np.arange(indices.size) == 3, 10_000, indices).astype(indices.dtype)), "indices")
-matrix_case("matrix_indptr_decreasing", changed(indptr=GOOD["indptr"][::-1].copy()),
-            "indptr")
-matrix_case("matrix_indptr_short", changed(indptr=GOOD["indptr"][:-2].copy()), "indptr")
-matrix_case("matrix_data_nan", changed(data=np.full_like(GOOD["data"], np.nan)), "data")
-matrix_case("matrix_data_inf", changed(data=np.full_like(GOOD["data"], np.inf)), "data")
-matrix_case("matrix_data_negative", changed(data=-GOOD["data"]), "data")
-matrix_case("matrix_data_text", changed(data=np.array(["a"] * GOOD["data"].size)), "data")
-matrix_case("matrix_data_short", changed(data=GOOD["data"][:-1].copy()), "indices/indptr")
-matrix_case("matrix_indices_float", changed(indices=indices.astype(float)), "indices")
-matrix_case("matrix_missing_indices", changed(indices=DELETE), "indices")
-matrix_case("matrix_missing_target_model", changed(target_model=DELETE), "target_model")
-matrix_case("matrix_shape_three", changed(shape=np.array([24, 40, 1])), "shape")
-matrix_case("matrix_shape_negative", changed(shape=np.array([-24, 40])), "shape")
-matrix_case("matrix_shape_other_study", changed(
-    shape=np.array([24, 50]), candidate_position=np.zeros((50, 3)),
-    candidate_yaw=np.zeros(50), candidate_pitch=np.zeros(50),
-    candidate_type=np.zeros(50, dtype=np.int64), candidate_location=np.arange(50),
-    candidate_mount=np.zeros(50, dtype=np.int64)), "shape")
-matrix_case("matrix_candidate_type_out_of_range", changed(
-    candidate_type=np.full_like(GOOD["candidate_type"], 7)), "candidate_type")
-matrix_case("matrix_candidate_position_nan", changed(
-    candidate_position=np.full_like(GOOD["candidate_position"], np.nan)),
-    "candidate_position")
-matrix_case("matrix_candidate_yaw_short", changed(candidate_yaw=GOOD["candidate_yaw"][:3]),
-            "candidate_yaw")
-matrix_case("matrix_target_position_1d", changed(target_position=np.zeros(24)),
-            "target_position")
-matrix_case("matrix_target_model_short", changed(target_model=np.zeros(3)), "target_model")
-matrix_case("matrix_target_weight_nan", changed(
-    target_weight=np.full_like(GOOD["target_weight"], np.nan)), "target_weight")
-matrix_case("matrix_position_index_unsorted", changed(
-    target_position_index=GOOD["target_position_index"][::-1].copy()),
-    "target_position_index")
-matrix_case("matrix_object_array", changed(camera_type_name=np.array([object()],
-                                                                     dtype=object)),
-            "camera_type_name")
-good_bytes = (FILES / "good_matrix.npz").read_bytes()
-matrix_case("matrix_truncated_zip", good_bytes[: len(good_bytes) // 2], "not a readable")
-matrix_case("matrix_random_bytes", bytes(np.random.default_rng(7).integers(
-    0, 256, 4096, dtype=np.uint8)), "not a readable")
-matrix_case("matrix_empty_file", b"", "not a readable")
-npy = io.BytesIO()
-np.save(npy, np.zeros(3))
-matrix_case("matrix_single_npy", npy.getvalue(), "npz")
-zipped = io.BytesIO()
-with zipfile.ZipFile(zipped, "w") as archive:
-    archive.writestr("data.npy", b"not an array")
-matrix_case("matrix_zip_with_junk", zipped.getvalue(), "missing from the file")
-case("matrix_missing_file", "matrix", ["optimize", STUDY, "--matrix",
-                                       "{here}/files/no.npz", "--out", "{tmp}/out"],
-     "matrix file not found")
-(FILES / "good_matrix.npz").unlink()
+add_matrix_cases(case, FILES, HERE / "tiny.yaml", STUDY, DELETE)
 
 (HERE / "cases.yaml").write_text(
     "# generated by make_corpus.py — the bad-input corpus, one case per entry\n"
