@@ -26,7 +26,7 @@ MARGIN = 1e-9
 #: Consecutive target positions sharing one bounding box for the depth-of-field cull.
 BOX = 32
 
-_FAIL, _PASS, _UNSURE = 0, 1, 2
+_FAIL, _PASS, _UNSURE, _EXACT = 0, 1, 2, 3
 
 
 @njit(inline="always", error_model="numpy")
@@ -171,6 +171,72 @@ def position_boxes(centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.maximum.reduceat(centres, starts, axis=0))
 
 
+@njit(inline="always", error_model="numpy")
+def _same(a, b):
+    """a and b equal, zeros of the same sign."""
+    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+
+
+@njit(error_model="numpy")
+def _samples_at_centre(sample_position, j0, k, centre):
+    """1 if the k samples from j0 all sit at ``centre`` (bit for bit), else 0."""
+    for j in range(j0, j0 + k):
+        if not (_same(sample_position[j, 0], centre[0]) and _same(sample_position[j, 1],
+                                                                  centre[1])
+                and _same(sample_position[j, 2], centre[2])):
+            return 0
+    return 1
+
+
+@njit(inline="always", error_model="numpy")
+def _orientation_states(j0, k, tx, ty, tz, f, r, u, fx, fy, cos_limit, half_width,
+                        min_pixels, theta_cos, theta_sin, states):
+    """Angle of view and ‖l'‖ > T of the k samples j0 … j0 + k − 1 of one position, all at
+    its centre S (t = C − S, m), from closed forms in each sample's (cos θ, sin θ).
+
+    Writes ``states[i]``: _PASS or _FAIL where both tests are decided by a margin, _EXACT
+    where the per-sample test must decide; returns ``(passing, exact)`` counts.
+
+    The angle of view is the per-sample expression itself (cos θ·t_x + sin θ·t_y against
+    cos_limit·|t|, same margin). For the length, with a = w·(sin θ, −cos θ, 0) and
+    b = S − C in camera axes, the end points' image difference is
+    2·(fx·(a_r·b_f − b_r·a_f), fy·(a_u·b_f − b_u·a_f)) / (b_f² − a_f²), each component of the
+    numerator linear in (cos θ, sin θ): ‖l'‖ > T ⇔ 4·(fx²N_x² + fy²N_y²) > T²·(b_f² − a_f²)²,
+    no division nor square root per sample. Used only when both end points lie in front of
+    the camera by more than |t| / 64 (else every sample is _EXACT), so that a margin of
+    MARGIN × the terms' magnitude is far above both this form's and the reference's rounding.
+    """
+    distance = math.sqrt(tx * tx + ty * ty + tz * tz)
+    base_f = -(tx * f[0] + ty * f[1] + tz * f[2])
+    base_r = -(tx * r[0] + ty * r[1] + tz * r[2])
+    base_u = -(tx * u[0] + ty * u[1] + tz * u[2])
+    w = half_width
+    if not base_f - w * (abs(f[0]) + abs(f[1])) > distance / 64:
+        states[:k] = _EXACT
+        return 0, k
+    limit, band = cos_limit * distance, MARGIN * distance
+    px, qx = w * (r[0] * base_f - base_r * f[0]), w * (r[1] * base_f - base_r * f[1])
+    py, qy = w * (u[0] * base_f - base_u * f[0]), w * (u[1] * base_f - base_u * f[1])
+    af0, af1 = w * f[0], w * f[1]
+    gx, gy = 4.0 * fx * fx, 4.0 * fy * fy
+    bf2, t2 = base_f * base_f, min_pixels * min_pixels
+    reach = distance + w
+    length_band = MARGIN * ((gx + gy) * 16.0 * w * w * reach * reach + t2 * reach ** 4)
+    n_pass, n_exact = 0, 0
+    for i in range(k):
+        c, s = theta_cos[j0 + i], theta_sin[j0 + i]
+        gap = (c * tx + s * ty) - limit
+        nx, ny, af = s * px - c * qx, s * py - c * qy, s * af0 - c * af1
+        depths = bf2 - af * af
+        q = gx * nx * nx + gy * ny * ny - t2 * depths * depths
+        ok = (gap > band) & (q > length_band)
+        no = (gap < -band) | (q < -length_band)
+        n_pass += ok
+        n_exact += not (ok or no)
+        states[i] = _PASS if ok else (_FAIL if no else _EXACT)
+    return n_pass, n_exact
+
+
 @njit(nogil=True, cache=True, error_model="numpy")
 def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, right, up, fx, fy,
                      half_w, half_h, d_min, d_max, centres, offsets, sample_position, theta_cos,
@@ -191,6 +257,11 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
     cam_lo``: the buffers must grow).
     """
     two_pi = 2.0 * np.pi
+    longest = 0
+    for p in range(pos_lo, pos_hi):
+        longest = max(longest, offsets[p + 1] - offsets[p])
+    states = np.empty(longest, np.int8)  # per sample of one position: _PASS, _FAIL, _EXACT
+    at_centre = np.full(pos_hi - pos_lo, -1, np.int8)  # all samples at the centre (-1: unknown)
     n_seg = 0
     n_sample = 0
     n_unsure = 0
@@ -223,12 +294,41 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                     unsure_sample[n_unsure] = j
                     n_unsure += 1
                 continue
+            j0, k = offsets[p], offsets[p + 1] - offsets[p]
+            if n_sample + k > sample.size or n_unsure + k > unsure_cam.size or (
+                    n_seg == seg_cam.size):
+                return seg0, sample0, unsure0, c
+            slot = p - pos_lo
+            if at_centre[slot] < 0:
+                at_centre[slot] = _samples_at_centre(sample_position, j0, k, centres[p])
+            n_pass, n_exact = 0, k
+            if at_centre[slot]:
+                sx, sy, sz = centres[p, 0], centres[p, 1], centres[p, 2]
+                n_pass, n_exact = _orientation_states(
+                    j0, k, cx - sx, cy - sy, cz - sz, f, r, u, fx[c], fy[c], cos_limit,
+                    half_width, min_pixels, theta_cos, theta_sin, states)
+            else:
+                states[:k] = _EXACT
+            if n_exact == 0 and not mutual:  # every sample decided: no branch per sample
+                if n_pass:
+                    seg_cam[n_seg] = c
+                    seg_pos[n_seg] = p
+                    for i in range(k):
+                        sample[n_sample] = j0 + i
+                        sample_seg[n_sample] = n_seg
+                        n_sample += states[i] == _PASS
+                    n_seg += 1
+                continue
             opened = False
             last_x, last_y, last_z = np.nan, np.nan, np.nan
             last_cos, last_sin, last_length = np.nan, np.nan, _FAIL
             distance, sight = 0.0, 0.0
             base_f, base_r, base_u = 0.0, 0.0, 0.0
-            for j in range(offsets[p], offsets[p + 1]):
+            for i in range(k):
+                decided = states[i]
+                if decided == _FAIL:
+                    continue
+                j = j0 + i
                 sx, sy, sz = sample_position[j, 0], sample_position[j, 1], sample_position[j, 2]
                 tx, ty, tz = cx - sx, cy - sy, cz - sz
                 if sx != last_x or sy != last_y or sz != last_z:
@@ -240,11 +340,13 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                         sight = math.atan2(ty, tx)
                     last_x, last_y, last_z = sx, sy, sz
                     last_cos = np.nan
-                # |α| ≤ Θ/2 as cos α · |t| ≥ cos_limit · |t| (no division per sample)
-                state = _at_least(theta_cos[j] * tx + theta_sin[j] * ty, cos_limit * distance,
-                                  distance)
-                if state == _FAIL:
-                    continue
+                state = _PASS
+                if decided == _EXACT:
+                    # |α| ≤ Θ/2 as cos α · |t| ≥ cos_limit · |t| (no division per sample)
+                    state = _at_least(theta_cos[j] * tx + theta_sin[j] * ty,
+                                      cos_limit * distance, distance)
+                    if state == _FAIL:
+                        continue
                 if mutual and not math.isnan(beta_start[j]):
                     relative = _mod(sight - view_start[j], two_pi)
                     into = _mod(relative - beta_start[j], two_pi)
@@ -253,23 +355,20 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                         state = _both(state, _UNSURE)
                     if state == _FAIL:
                         continue
-                if theta_cos[j] != last_cos or theta_sin[j] != last_sin:
-                    last_length = _length_state(base_f, base_r, base_u, theta_cos[j],
-                                                theta_sin[j], half_width, f, r, u, fx[c],
-                                                fy[c], min_pixels, distance + half_width)
-                    last_cos, last_sin = theta_cos[j], theta_sin[j]
-                state = _both(state, last_length)
+                if decided == _EXACT:
+                    if theta_cos[j] != last_cos or theta_sin[j] != last_sin:
+                        last_length = _length_state(base_f, base_r, base_u, theta_cos[j],
+                                                    theta_sin[j], half_width, f, r, u, fx[c],
+                                                    fy[c], min_pixels, distance + half_width)
+                        last_cos, last_sin = theta_cos[j], theta_sin[j]
+                    state = _both(state, last_length)
                 if state == _FAIL:
                     continue
                 if state == _UNSURE:
-                    if n_unsure == unsure_cam.size:
-                        return seg0, sample0, unsure0, c
                     unsure_cam[n_unsure] = c
                     unsure_sample[n_unsure] = j
                     n_unsure += 1
                     continue
-                if n_sample == sample.size or (not opened and n_seg == seg_cam.size):
-                    return seg0, sample0, unsure0, c
                 if not opened:
                     seg_cam[n_seg] = c
                     seg_pos[n_seg] = p
