@@ -93,6 +93,31 @@ def _position_state(cx, cy, cz, px, py, pz, f, r, u, fx, fy, half_w, half_h, d_m
 
 
 @njit(inline="always", error_model="numpy")
+def _position_quick(ox, oy, oz, f, r, u, fx, fy, half_w, half_h, d_min, d_max):
+    """Depth of field and field of view of the offset o = P − C, decided only where clear by
+    a relative 10⁻⁶ (_UNSURE: ask :func:`_position_state`), with no square root or division:
+    |o|² against d_min², d_max², and fx·|o·r| against half_w·(o·f) (likewise up), only for
+    points in front of or behind the camera by more than |o| / 100, so that the reference's
+    rounding of x = fx·(o·r) / (o·f) is far inside the margin."""
+    d2 = ox * ox + oy * oy + oz * oz
+    if d2 > d_max * d_max * (1.0 + 1e-6) or d2 < d_min * d_min * (1.0 - 1e-6):
+        return _FAIL
+    depth = ox * f[0] + oy * f[1] + oz * f[2]
+    if depth * depth < 1e-4 * d2:
+        return _UNSURE
+    if depth < 0.0:
+        return _FAIL
+    across = fx * abs(ox * r[0] + oy * r[1] + oz * r[2])
+    along = fy * abs(ox * u[0] + oy * u[1] + oz * u[2])
+    if across > half_w * depth * (1.0 + 1e-6) or along > half_h * depth * (1.0 + 1e-6):
+        return _FAIL
+    if (across < half_w * depth * (1.0 - 1e-6) and along < half_h * depth * (1.0 - 1e-6)
+            and d_min * d_min * (1.0 + 1e-6) < d2 < d_max * d_max * (1.0 - 1e-6)):
+        return _PASS
+    return _UNSURE
+
+
+@njit(inline="always", error_model="numpy")
 def _length_state(base_f, base_r, base_u, theta_cos, theta_sin, half_width, f, r, u, fx, fy,
                   min_pixels, reach):
     """‖l'‖ > T for the target segment at S with pose (cos θ, sin θ) (tri-state).
@@ -221,10 +246,12 @@ def _orientation_states(j0, k, tx, ty, tz, f, r, u, fx, fy, cos_limit, half_widt
     gx, gy = 4.0 * fx * fx, 4.0 * fy * fy
     bf2, t2 = base_f * base_f, min_pixels * min_pixels
     reach = distance + w
-    length_band = MARGIN * ((gx + gy) * 16.0 * w * w * reach * reach + t2 * reach ** 4)
+    length_band = MARGIN * ((gx + gy) * 16.0 * w * w * reach * reach + t2 * (reach * reach) ** 2)
     n_pass, n_exact = 0, 0
+    # slices indexed from 0: no negative-index wrap per load, so LLVM vectorizes the loop
+    cos_theta, sin_theta, out = theta_cos[j0:j0 + k], theta_sin[j0:j0 + k], states[:k]
     for i in range(k):
-        c, s = theta_cos[j0 + i], theta_sin[j0 + i]
+        c, s = cos_theta[i], sin_theta[i]
         gap = (c * tx + s * ty) - limit
         nx, ny, af = s * px - c * qx, s * py - c * qy, s * af0 - c * af1
         depths = bf2 - af * af
@@ -233,7 +260,7 @@ def _orientation_states(j0, k, tx, ty, tz, f, r, u, fx, fy, cos_limit, half_widt
         no = (gap < -band) | (q < -length_band)
         n_pass += ok
         n_exact += not (ok or no)
-        states[i] = _PASS if ok else (_FAIL if no else _EXACT)
+        out[i] = _PASS if ok else (_FAIL if no else _EXACT)
     return n_pass, n_exact
 
 
@@ -281,9 +308,13 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                         half_w[c], half_h[c]):
                     far_until = (box + 1) * BOX
                     continue
-            state = _position_state(cx, cy, cz, centres[p, 0], centres[p, 1], centres[p, 2],
+            state = _position_quick(centres[p, 0] - cx, centres[p, 1] - cy, centres[p, 2] - cz,
                                     f, r, u, fx[c], fy[c], half_w[c], half_h[c], d_min[c],
                                     d_max[c])
+            if state == _UNSURE:
+                state = _position_state(cx, cy, cz, centres[p, 0], centres[p, 1],
+                                        centres[p, 2], f, r, u, fx[c], fy[c], half_w[c],
+                                        half_h[c], d_min[c], d_max[c])
             if state == _FAIL:
                 continue
             if state == _UNSURE:
@@ -313,10 +344,13 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                 if n_pass:
                     seg_cam[n_seg] = c
                     seg_pos[n_seg] = p
+                    sample_seg[n_sample:n_sample + n_pass] = n_seg
+                    written = sample[n_sample:n_sample + k]
+                    at = np.uint64(0)  # unsigned: no negative-index wrap per store
                     for i in range(k):
-                        sample[n_sample] = j0 + i
-                        sample_seg[n_sample] = n_seg
-                        n_sample += states[i] == _PASS
+                        written[at] = j0 + i
+                        at += np.uint64(states[i] == _PASS)
+                    n_sample += n_pass
                     n_seg += 1
                 continue
             opened = False
