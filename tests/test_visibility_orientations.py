@@ -107,3 +107,58 @@ def test_dense_room10_like_positions_are_decided_by_the_closed_form():
         decided += (states != _EXACT).sum()
         tested += len(thetas)
     assert tested > 16 * 50 and decided >= 0.99 * tested
+
+
+@settings(max_examples=400, deadline=None)
+@given(data=st.data())
+def test_clear_cut_position_test_agrees_with_the_reference(data):
+    """:func:`_position_quick` (no square root or division) decides depth of field and field
+    of view as :func:`~camplan.visibility.conditions.position_stage` does, on random points
+    and on points placed exactly on an image edge or at d_min / d_max."""
+    from camplan.cameras import CandidateTable
+    from camplan.cameras.model import CameraType
+    from camplan.visibility.conditions import CameraArrays, position_stage
+    from camplan.visibility.kernels import _UNSURE, _position_quick
+
+    yaw, pitch = data.draw(st.floats(-np.pi, np.pi)), data.draw(st.floats(-1.4, 1.4))
+    camera = np.array([data.draw(st.floats(-20, 20)), data.draw(st.floats(-20, 20)),
+                       data.draw(st.floats(0, 5))])
+    focal = data.draw(st.floats(100, 10000))
+    kind = CameraType("c", data.draw(st.integers(2, 4000)), data.draw(st.integers(2, 4000)),
+                      focal, focal * data.draw(st.floats(0.5, 2)), data.draw(st.floats(0, 2)),
+                      data.draw(st.one_of(st.just(np.inf), st.floats(2, 40))))
+    candidates = CandidateTable(camera[None], [yaw], [pitch], [0], [0], [kind])
+    cameras = CameraArrays.of(candidates)
+    f, r, u = cameras.forward[0], cameras.right[0], cameras.up[0]
+    fx, fy = float(cameras.fx[0]), float(cameras.fy[0])
+    half_w, half_h = float(cameras.width[0]) / 2, float(cameras.height[0]) / 2
+    depth = data.draw(st.floats(-5, 50))
+    x, y = data.draw(st.floats(-1.5, 1.5)) * half_w, data.draw(st.floats(-1.5, 1.5)) * half_h
+    edge = data.draw(st.sampled_from(["none", "x", "y", "d_min", "d_max"]))
+    if edge == "x":
+        x = np.copysign(half_w, x)
+    elif edge == "y":
+        y = np.copysign(half_h, y)
+    point = camera + depth * f + depth * (x / fx) * r + depth * (y / fy) * u
+    offset = point - camera
+    if edge in ("d_min", "d_max") and np.isfinite(getattr(kind, edge)) and (
+            np.linalg.norm(offset) > 1e-6):
+        point = camera + offset * (getattr(kind, edge) / np.linalg.norm(offset))
+    o = point - camera
+    state = _position_quick(o[0], o[1], o[2], f, r, u, fx, fy, half_w, half_h,
+                            float(cameras.d_min[0]), float(cameras.d_max[0]))
+    if state != _UNSURE:
+        assert bool(state == _PASS) == position_stage(cameras, np.array([0]), point[None])[0]
+
+
+def test_clear_cut_position_test_decides_clear_points():
+    """Points well inside the image and the depth of field pass, points well outside fail,
+    without the exact test."""
+    from camplan.visibility.kernels import _position_quick
+
+    f, r, u = np.array([1.0, 0, 0]), np.array([0, -1.0, 0]), np.array([0, 0, 1.0])
+    args = (f, r, u, 1000.0, 1000.0, 800.0, 600.0, 0.5, 30.0)
+    assert _position_quick(10.0, 1.0, 1.0, *args) == _PASS
+    for outside in ((-10.0, 1.0, 1.0), (10.0, 9.0, 1.0), (10.0, 1.0, 7.0), (40.0, 0, 0),
+                    (0.2, 0, 0)):
+        assert _position_quick(*outside, *args) == _FAIL

@@ -437,15 +437,16 @@ def candidate_work(cam_position, d_max, group_lo, group_hi, group_samples, group
 @njit(nogil=True, cache=True)
 def visible_pairs(sample, sample_seg, seg_cam, blocked, rows, cols):
     """Write (target sample, candidate) of every survivor whose segment is not ``blocked``
-    into ``rows``/``cols``; return how many."""
-    n = 0
+    into ``rows``/``cols`` (each of at least ``sample.size`` entries: every survivor is
+    written, and the cursor advances past the visible ones only, so no branch per entry);
+    return how many."""
+    n = np.uint64(0)  # unsigned: no negative-index wrap per store
     for e in range(sample.size):
         segment = sample_seg[e]
-        if not blocked[segment]:
-            rows[n] = sample[e]
-            cols[n] = seg_cam[segment]
-            n += 1
-    return n
+        rows[n] = sample[e]
+        cols[n] = seg_cam[segment]
+        n += np.uint64(not blocked[segment])
+    return np.int64(n)
 
 
 @njit(nogil=True, cache=True)
