@@ -248,10 +248,10 @@ def _orientation_states(j0, k, tx, ty, tz, f, r, u, fx, fy, cos_limit, half_widt
     reach = distance + w
     length_band = MARGIN * ((gx + gy) * 16.0 * w * w * reach * reach + t2 * (reach * reach) ** 2)
     n_pass, n_exact = 0, 0
-    # slices indexed from 0: no negative-index wrap per load, so LLVM vectorizes the loop
-    cos_theta, sin_theta, out = theta_cos[j0:j0 + k], theta_sin[j0:j0 + k], states[:k]
-    for i in range(k):
-        c, s = cos_theta[i], sin_theta[i]
+    # unsigned indices: no negative-index wrap per load, so LLVM vectorizes the loop
+    first = np.uint64(j0)
+    for i in range(np.uint64(k)):
+        c, s = theta_cos[first + i], theta_sin[first + i]
         gap = (c * tx + s * ty) - limit
         nx, ny, af = s * px - c * qx, s * py - c * qy, s * af0 - c * af1
         depths = bf2 - af * af
@@ -260,7 +260,7 @@ def _orientation_states(j0, k, tx, ty, tz, f, r, u, fx, fy, cos_limit, half_widt
         no = (gap < -band) | (q < -length_band)
         n_pass += ok
         n_exact += not (ok or no)
-        out[i] = _PASS if ok else (_FAIL if no else _EXACT)
+        states[i] = _PASS if ok else (_FAIL if no else _EXACT)
     return n_pass, n_exact
 
 
@@ -345,10 +345,11 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                     seg_cam[n_seg] = c
                     seg_pos[n_seg] = p
                     sample_seg[n_sample:n_sample + n_pass] = n_seg
-                    written = sample[n_sample:n_sample + k]
-                    at = np.uint64(0)  # unsigned: no negative-index wrap per store
-                    for i in range(k):
-                        written[at] = j0 + i
+                    # unsigned throughout (int64 + uint64 would be float64 in numba), so
+                    # no negative-index wrap per store
+                    at, first = np.uint64(n_sample), np.uint64(j0)
+                    for i in range(np.uint64(k)):
+                        sample[at] = first + i
                         at += np.uint64(states[i] == _PASS)
                     n_sample += n_pass
                     n_seg += 1
