@@ -1,17 +1,25 @@
 """Fused numba kernel of the cheap visibility tests over one candidate × position tile.
 
 One pass per (candidate, target position): depth of field and field of view on the centre;
-then, only if it passes, per target sample at that position: angle of view, mutual occlusion
-and the pixel threshold ‖l'‖ > T, with ‖l'‖ computed once per orientation (occluder starts at
-a position share it). Nothing of the size of the tile's pairs is allocated beyond the output
-buffers.
+then, only if it passes, the orientation stage of every target sample at that position:
+angle of view, mutual occlusion and the pixel threshold ‖l'‖ > T. Nothing of the size of the
+tile's pairs is allocated beyond the output buffers.
 
 The definitions of the conditions live in :mod:`.conditions`; this kernel evaluates them
-in cheaper but algebraically equal forms (a reciprocal instead of two divisions, the angle test
-as a product instead of a quotient, sqrt instead of hypot), a few ulp from the reference's
-values, and decides a test only when its value clears the threshold by a margin far above
-that (:data:`MARGIN`). Pairs it cannot decide are returned as *undecided* and judged by
-:mod:`.conditions` itself, so the matrix is identical to the vectorised reference bit for bit.
+in cheaper but algebraically equal forms, a few ulp from the reference's values, and decides
+a test only when its value clears the threshold by a margin far above that (:data:`MARGIN`,
+or a relative 10⁻⁶ for the clear-cut position test). Clear-cut positions are decided
+without a square root or a division (:func:`_position_quick`). Where a position's samples
+sit at its centre, the angle of view and ‖l'‖ > T of all its orientations come from closed
+forms in each sample's (cos θ, sin θ) — a first-order form for the angle of view, a ratio of
+quadratic forms for the length — evaluated in one vectorised loop with no division or square
+root per sample (:func:`_orientation_states`); the survivors are then written without a
+branch per sample. (Angular intervals found by atan2/acos per position, then emitted as index
+ranges, cost more here than the 16 evaluations they replace.) Samples within the margin of a
+threshold, samples off their centre and mutual occlusion go through the per-sample test
+(:func:`_length_state`, a reciprocal instead of two divisions); pairs it cannot decide are
+returned as *undecided* and judged by :mod:`.conditions` itself, so the matrix is identical
+to the vectorised reference bit for bit.
 """
 
 from __future__ import annotations
@@ -279,7 +287,8 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
     ``view_start`` is θ − Θ/2 per sample, ``cos_limit`` cos(Θ/2) − 1e-12, ``beta_start`` NaN
     for no occluder; ``box_lo``/``box_hi`` from :func:`position_boxes` skip runs of positions
     all beyond d_max or all outside the field of view. The outputs may be of any size: when
-    one fills up, the kernel returns the counts of the candidates before the current one and
+    one has no room for every sample of the next position (and the segments buffer for one
+    more segment), the kernel returns the counts of the candidates before the current one and
     ``next_candidate`` < ``cam_hi``, to be called again from there (``next_candidate ==
     cam_lo``: the buffers must grow).
     """
