@@ -162,3 +162,32 @@ def test_clear_cut_position_test_decides_clear_points():
     for outside in ((-10.0, 1.0, 1.0), (10.0, 9.0, 1.0), (10.0, 1.0, 7.0), (40.0, 0, 0),
                     (0.2, 0, 0)):
         assert _position_quick(*outside, *args) == _FAIL
+
+
+def test_samples_off_their_centre_take_the_per_sample_path_and_match_the_reference():
+    """Positions whose samples do not all sit at the centre (here every third sample is
+    lifted by 1 cm) are tested sample by sample; the matrix still equals the reference's,
+    with mutual occlusion (lab) and without (room10)."""
+    from pathlib import Path
+
+    import camplan
+    from camplan.visibility import visibility_matrix
+    from camplan.visibility.reference import reference_matrix
+
+    environments = Path(__file__).resolve().parents[1] / "environments"
+    for name in ("lab", "room10"):
+        study = camplan.load_study(environments / f"{name}.yaml")
+        base = study.targets
+        position = base.position.copy()
+        position[::3, 2] += 0.01
+        targets = TargetSamples(position, base.theta, base.beta_start, base.weight,
+                                base.position_index, base.half_width, base.angle_of_view,
+                                base.min_pixels, base.occluder_width, base.guaranteed_occluder,
+                                base.region)
+        built = visibility_matrix(study.environment, study.candidates, targets,
+                                  backend="embree", progress=False, workers=1).matrix
+        reference, _ = reference_matrix(study.environment, study.candidates, targets,
+                                        backend="embree")
+        assert reference.nnz > 0
+        for field in ("indptr", "indices", "data"):
+            np.testing.assert_array_equal(getattr(built, field), getattr(reference, field))
