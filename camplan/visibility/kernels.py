@@ -353,10 +353,11 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                 if n_pass:
                     seg_cam[n_seg] = c
                     seg_pos[n_seg] = p
-                    sample_seg[n_sample:n_sample + n_pass] = n_seg
                     # unsigned throughout (int64 + uint64 would be float64 in numba), so
                     # no negative-index wrap per store
                     at, first = np.uint64(n_sample), np.uint64(j0)
+                    for i in range(np.uint64(n_pass)):
+                        sample_seg[at + i] = n_seg
                     for i in range(np.uint64(k)):
                         sample[at] = first + i
                         at += np.uint64(states[i] == _PASS)
