@@ -1,17 +1,25 @@
 """Fused numba kernel of the cheap visibility tests over one candidate × position tile.
 
 One pass per (candidate, target position): depth of field and field of view on the centre;
-then, only if it passes, per target sample at that position: angle of view, mutual occlusion
-and the pixel threshold ‖l'‖ > T, with ‖l'‖ computed once per orientation (occluder starts at
-a position share it). Nothing of the size of the tile's pairs is allocated beyond the output
-buffers.
+then, only if it passes, the orientation stage of every target sample at that position:
+angle of view, mutual occlusion and the pixel threshold ‖l'‖ > T. Nothing of the size of the
+tile's pairs is allocated beyond the output buffers.
 
 The definitions of the conditions live in :mod:`.conditions`; this kernel evaluates them
-in cheaper but algebraically equal forms (a reciprocal instead of two divisions, the angle test
-as a product instead of a quotient, sqrt instead of hypot), a few ulp from the reference's
-values, and decides a test only when its value clears the threshold by a margin far above
-that (:data:`MARGIN`). Pairs it cannot decide are returned as *undecided* and judged by
-:mod:`.conditions` itself, so the matrix is identical to the vectorised reference bit for bit.
+in cheaper but algebraically equal forms, a few ulp from the reference's values, and decides
+a test only when its value clears the threshold by a margin far above that (:data:`MARGIN`,
+or a relative 10⁻⁶ for the clear-cut position test). Clear-cut positions are decided
+without a square root or a division (:func:`_position_quick`). Where a position's samples
+sit at its centre, the angle of view and ‖l'‖ > T of all its orientations come from closed
+forms in each sample's (cos θ, sin θ) — a first-order form for the angle of view, a ratio of
+quadratic forms for the length — evaluated in one vectorised loop with no division or square
+root per sample (:func:`_orientation_states`); the survivors are then written without a
+branch per sample. (Angular intervals found by atan2/acos per position, then emitted as index
+ranges, cost more here than the 16 evaluations they replace.) Samples within the margin of a
+threshold, samples off their centre and mutual occlusion go through the per-sample test
+(:func:`_length_state`, a reciprocal instead of two divisions); pairs it cannot decide are
+returned as *undecided* and judged by :mod:`.conditions` itself, so the matrix is identical
+to the vectorised reference bit for bit.
 """
 
 from __future__ import annotations
@@ -26,7 +34,7 @@ MARGIN = 1e-9
 #: Consecutive target positions sharing one bounding box for the depth-of-field cull.
 BOX = 32
 
-_FAIL, _PASS, _UNSURE = 0, 1, 2
+_FAIL, _PASS, _UNSURE, _EXACT = 0, 1, 2, 3
 
 
 @njit(inline="always", error_model="numpy")
@@ -90,6 +98,31 @@ def _position_state(cx, cy, cz, px, py, pz, f, r, u, fx, fy, half_w, half_h, d_m
     spread_y = abs(y) + fy * distance / depth
     state = _both(state, _at_least(half_w, abs(x), spread_x))
     return _both(state, _at_least(half_h, abs(y), spread_y))
+
+
+@njit(inline="always", error_model="numpy")
+def _position_quick(ox, oy, oz, f, r, u, fx, fy, half_w, half_h, d_min, d_max):
+    """Depth of field and field of view of the offset o = P − C, decided only where clear by
+    a relative 10⁻⁶ (_UNSURE: ask :func:`_position_state`), with no square root or division:
+    |o|² against d_min², d_max², and fx·|o·r| against half_w·(o·f) (likewise up), only for
+    points in front of or behind the camera by more than |o| / 100, so that the reference's
+    rounding of x = fx·(o·r) / (o·f) is far inside the margin."""
+    d2 = ox * ox + oy * oy + oz * oz
+    if d2 > d_max * d_max * (1.0 + 1e-6) or d2 < d_min * d_min * (1.0 - 1e-6):
+        return _FAIL
+    depth = ox * f[0] + oy * f[1] + oz * f[2]
+    if depth * depth < 1e-4 * d2:
+        return _UNSURE
+    if depth < 0.0:
+        return _FAIL
+    across = fx * abs(ox * r[0] + oy * r[1] + oz * r[2])
+    along = fy * abs(ox * u[0] + oy * u[1] + oz * u[2])
+    if across > half_w * depth * (1.0 + 1e-6) or along > half_h * depth * (1.0 + 1e-6):
+        return _FAIL
+    if (across < half_w * depth * (1.0 - 1e-6) and along < half_h * depth * (1.0 - 1e-6)
+            and d_min * d_min * (1.0 + 1e-6) < d2 < d_max * d_max * (1.0 - 1e-6)):
+        return _PASS
+    return _UNSURE
 
 
 @njit(inline="always", error_model="numpy")
@@ -171,6 +204,74 @@ def position_boxes(centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.maximum.reduceat(centres, starts, axis=0))
 
 
+@njit(inline="always", error_model="numpy")
+def _same(a, b):
+    """a and b equal, zeros of the same sign."""
+    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+
+
+@njit(error_model="numpy")
+def _samples_at_centre(sample_position, j0, k, centre):
+    """1 if the k samples from j0 all sit at ``centre`` (bit for bit), else 0."""
+    for j in range(j0, j0 + k):
+        if not (_same(sample_position[j, 0], centre[0]) and _same(sample_position[j, 1],
+                                                                  centre[1])
+                and _same(sample_position[j, 2], centre[2])):
+            return 0
+    return 1
+
+
+@njit(inline="always", error_model="numpy")
+def _orientation_states(j0, k, tx, ty, tz, f, r, u, fx, fy, cos_limit, half_width,
+                        min_pixels, theta_cos, theta_sin, states):
+    """Angle of view and ‖l'‖ > T of the k samples j0 … j0 + k − 1 of one position, all at
+    its centre S (t = C − S, m), from closed forms in each sample's (cos θ, sin θ).
+
+    Writes ``states[i]``: _PASS or _FAIL where both tests are decided by a margin, _EXACT
+    where the per-sample test must decide; returns ``(passing, exact)`` counts.
+
+    The angle of view is the per-sample expression itself (cos θ·t_x + sin θ·t_y against
+    cos_limit·|t|, same margin). For the length, with a = w·(sin θ, −cos θ, 0) and
+    b = S − C in camera axes, the end points' image difference is
+    2·(fx·(a_r·b_f − b_r·a_f), fy·(a_u·b_f − b_u·a_f)) / (b_f² − a_f²), each component of the
+    numerator linear in (cos θ, sin θ): ‖l'‖ > T ⇔ 4·(fx²N_x² + fy²N_y²) > T²·(b_f² − a_f²)²,
+    no division nor square root per sample. Used only when both end points lie in front of
+    the camera by more than |t| / 64 (else every sample is _EXACT), so that a margin of
+    MARGIN × the terms' magnitude is far above both this form's and the reference's rounding.
+    """
+    distance = math.sqrt(tx * tx + ty * ty + tz * tz)
+    base_f = -(tx * f[0] + ty * f[1] + tz * f[2])
+    base_r = -(tx * r[0] + ty * r[1] + tz * r[2])
+    base_u = -(tx * u[0] + ty * u[1] + tz * u[2])
+    w = half_width
+    if not base_f - w * (abs(f[0]) + abs(f[1])) > distance / 64:
+        states[:k] = _EXACT
+        return 0, k
+    limit, band = cos_limit * distance, MARGIN * distance
+    px, qx = w * (r[0] * base_f - base_r * f[0]), w * (r[1] * base_f - base_r * f[1])
+    py, qy = w * (u[0] * base_f - base_u * f[0]), w * (u[1] * base_f - base_u * f[1])
+    af0, af1 = w * f[0], w * f[1]
+    gx, gy = 4.0 * fx * fx, 4.0 * fy * fy
+    bf2, t2 = base_f * base_f, min_pixels * min_pixels
+    reach = distance + w
+    length_band = MARGIN * ((gx + gy) * 16.0 * w * w * reach * reach + t2 * (reach * reach) ** 2)
+    n_pass, n_exact = 0, 0
+    # unsigned indices: no negative-index wrap per load, so LLVM vectorizes the loop
+    first = np.uint64(j0)
+    for i in range(np.uint64(k)):
+        c, s = theta_cos[first + i], theta_sin[first + i]
+        gap = (c * tx + s * ty) - limit
+        nx, ny, af = s * px - c * qx, s * py - c * qy, s * af0 - c * af1
+        depths = bf2 - af * af
+        q = gx * nx * nx + gy * ny * ny - t2 * depths * depths
+        ok = (gap > band) & (q > length_band)
+        no = (gap < -band) | (q < -length_band)
+        n_pass += ok
+        n_exact += not (ok or no)
+        states[i] = _PASS if ok else (_FAIL if no else _EXACT)
+    return n_pass, n_exact
+
+
 @njit(nogil=True, cache=True, error_model="numpy")
 def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, right, up, fx, fy,
                      half_w, half_h, d_min, d_max, centres, offsets, sample_position, theta_cos,
@@ -186,11 +287,17 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
     ``view_start`` is θ − Θ/2 per sample, ``cos_limit`` cos(Θ/2) − 1e-12, ``beta_start`` NaN
     for no occluder; ``box_lo``/``box_hi`` from :func:`position_boxes` skip runs of positions
     all beyond d_max or all outside the field of view. The outputs may be of any size: when
-    one fills up, the kernel returns the counts of the candidates before the current one and
+    one has no room for every sample of the next position (and the segments buffer for one
+    more segment), the kernel returns the counts of the candidates before the current one and
     ``next_candidate`` < ``cam_hi``, to be called again from there (``next_candidate ==
     cam_lo``: the buffers must grow).
     """
     two_pi = 2.0 * np.pi
+    longest = 0
+    for p in range(pos_lo, pos_hi):
+        longest = max(longest, offsets[p + 1] - offsets[p])
+    states = np.empty(longest, np.int8)  # per sample of one position: _PASS, _FAIL, _EXACT
+    at_centre = np.full(pos_hi - pos_lo, -1, np.int8)  # all samples at the centre (-1: unknown)
     n_seg = 0
     n_sample = 0
     n_unsure = 0
@@ -210,9 +317,13 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                         half_w[c], half_h[c]):
                     far_until = (box + 1) * BOX
                     continue
-            state = _position_state(cx, cy, cz, centres[p, 0], centres[p, 1], centres[p, 2],
+            state = _position_quick(centres[p, 0] - cx, centres[p, 1] - cy, centres[p, 2] - cz,
                                     f, r, u, fx[c], fy[c], half_w[c], half_h[c], d_min[c],
                                     d_max[c])
+            if state == _UNSURE:
+                state = _position_state(cx, cy, cz, centres[p, 0], centres[p, 1],
+                                        centres[p, 2], f, r, u, fx[c], fy[c], half_w[c],
+                                        half_h[c], d_min[c], d_max[c])
             if state == _FAIL:
                 continue
             if state == _UNSURE:
@@ -223,12 +334,46 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                     unsure_sample[n_unsure] = j
                     n_unsure += 1
                 continue
+            j0, k = offsets[p], offsets[p + 1] - offsets[p]
+            if n_sample + k > sample.size or n_unsure + k > unsure_cam.size or (
+                    n_seg == seg_cam.size):
+                return seg0, sample0, unsure0, c
+            slot = p - pos_lo
+            if at_centre[slot] < 0:
+                at_centre[slot] = _samples_at_centre(sample_position, j0, k, centres[p])
+            n_pass, n_exact = 0, k
+            if at_centre[slot]:
+                sx, sy, sz = centres[p, 0], centres[p, 1], centres[p, 2]
+                n_pass, n_exact = _orientation_states(
+                    j0, k, cx - sx, cy - sy, cz - sz, f, r, u, fx[c], fy[c], cos_limit,
+                    half_width, min_pixels, theta_cos, theta_sin, states)
+            else:
+                states[:k] = _EXACT
+            if n_exact == 0 and not mutual:  # every sample decided: no branch per sample
+                if n_pass:
+                    seg_cam[n_seg] = c
+                    seg_pos[n_seg] = p
+                    # unsigned throughout (int64 + uint64 would be float64 in numba), so
+                    # no negative-index wrap per store
+                    at, first = np.uint64(n_sample), np.uint64(j0)
+                    for i in range(np.uint64(n_pass)):
+                        sample_seg[at + i] = n_seg
+                    for i in range(np.uint64(k)):
+                        sample[at] = first + i
+                        at += np.uint64(states[i] == _PASS)
+                    n_sample += n_pass
+                    n_seg += 1
+                continue
             opened = False
             last_x, last_y, last_z = np.nan, np.nan, np.nan
             last_cos, last_sin, last_length = np.nan, np.nan, _FAIL
             distance, sight = 0.0, 0.0
             base_f, base_r, base_u = 0.0, 0.0, 0.0
-            for j in range(offsets[p], offsets[p + 1]):
+            for i in range(k):
+                decided = states[i]
+                if decided == _FAIL:
+                    continue
+                j = j0 + i
                 sx, sy, sz = sample_position[j, 0], sample_position[j, 1], sample_position[j, 2]
                 tx, ty, tz = cx - sx, cy - sy, cz - sz
                 if sx != last_x or sy != last_y or sz != last_z:
@@ -240,11 +385,13 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                         sight = math.atan2(ty, tx)
                     last_x, last_y, last_z = sx, sy, sz
                     last_cos = np.nan
-                # |α| ≤ Θ/2 as cos α · |t| ≥ cos_limit · |t| (no division per sample)
-                state = _at_least(theta_cos[j] * tx + theta_sin[j] * ty, cos_limit * distance,
-                                  distance)
-                if state == _FAIL:
-                    continue
+                state = _PASS
+                if decided == _EXACT:
+                    # |α| ≤ Θ/2 as cos α · |t| ≥ cos_limit · |t| (no division per sample)
+                    state = _at_least(theta_cos[j] * tx + theta_sin[j] * ty,
+                                      cos_limit * distance, distance)
+                    if state == _FAIL:
+                        continue
                 if mutual and not math.isnan(beta_start[j]):
                     relative = _mod(sight - view_start[j], two_pi)
                     into = _mod(relative - beta_start[j], two_pi)
@@ -253,23 +400,20 @@ def cheap_tests_tile(cam_lo, cam_hi, pos_lo, pos_hi, cam_position, forward, righ
                         state = _both(state, _UNSURE)
                     if state == _FAIL:
                         continue
-                if theta_cos[j] != last_cos or theta_sin[j] != last_sin:
-                    last_length = _length_state(base_f, base_r, base_u, theta_cos[j],
-                                                theta_sin[j], half_width, f, r, u, fx[c],
-                                                fy[c], min_pixels, distance + half_width)
-                    last_cos, last_sin = theta_cos[j], theta_sin[j]
-                state = _both(state, last_length)
+                if decided == _EXACT:
+                    if theta_cos[j] != last_cos or theta_sin[j] != last_sin:
+                        last_length = _length_state(base_f, base_r, base_u, theta_cos[j],
+                                                    theta_sin[j], half_width, f, r, u, fx[c],
+                                                    fy[c], min_pixels, distance + half_width)
+                        last_cos, last_sin = theta_cos[j], theta_sin[j]
+                    state = _both(state, last_length)
                 if state == _FAIL:
                     continue
                 if state == _UNSURE:
-                    if n_unsure == unsure_cam.size:
-                        return seg0, sample0, unsure0, c
                     unsure_cam[n_unsure] = c
                     unsure_sample[n_unsure] = j
                     n_unsure += 1
                     continue
-                if n_sample == sample.size or (not opened and n_seg == seg_cam.size):
-                    return seg0, sample0, unsure0, c
                 if not opened:
                     seg_cam[n_seg] = c
                     seg_pos[n_seg] = p
@@ -304,15 +448,16 @@ def candidate_work(cam_position, d_max, group_lo, group_hi, group_samples, group
 @njit(nogil=True, cache=True)
 def visible_pairs(sample, sample_seg, seg_cam, blocked, rows, cols):
     """Write (target sample, candidate) of every survivor whose segment is not ``blocked``
-    into ``rows``/``cols``; return how many."""
-    n = 0
+    into ``rows``/``cols`` (each of at least ``sample.size`` entries: every survivor is
+    written, and the cursor advances past the visible ones only, so no branch per entry);
+    return how many."""
+    n = np.uint64(0)  # unsigned: no negative-index wrap per store
     for e in range(sample.size):
         segment = sample_seg[e]
-        if not blocked[segment]:
-            rows[n] = sample[e]
-            cols[n] = seg_cam[segment]
-            n += 1
-    return n
+        rows[n] = sample[e]
+        cols[n] = seg_cam[segment]
+        n += np.uint64(not blocked[segment])
+    return np.int64(n)
 
 
 @njit(nogil=True, cache=True)
