@@ -60,3 +60,36 @@ def test_random_matrices_have_no_symmetry_and_weights_are_respected():
     assert not find_symmetries(ring(sense="fix", cameras=3, weights=weights)).levels
     forced = find_symmetries(ring(sense="fix", cameras=3, forced_in=[0]))
     assert all(g[0] == 0 for g in forced.generators)  # the forced camera stays put
+
+
+def test_canonical_image_meets_the_ordering_constraints_and_keeps_the_objective():
+    problem = ring(sense="fix", k=2, cameras=4)
+    found = find_symmetries(problem)
+    pairs = np.array(found.pairs())
+    masks = all_masks(problem.n_candidates)
+    moved = 0
+    for mask in masks[masks.sum(axis=1) == 4]:
+        image = problem.mask(found.canonical(np.flatnonzero(mask)))
+        assert image.sum() == 4
+        assert np.all(image[pairs[:, 0]] >= image[pairs[:, 1]])
+        assert problem.objective(image) == problem.objective(mask)
+        moved += not np.array_equal(image, mask)
+    assert moved > 0
+
+
+def test_bip_with_symmetry_rows_proves_the_optimum_from_a_violating_warm_start():
+    from camplan.solvers import solve
+
+    for k, cameras in ((1, 3), (2, 5)):
+        problem = ring(sense="fix", k=k, cameras=cameras)
+        leader = find_symmetries(problem).levels[0][0]
+        start = [(leader + 1 + 2 * i) % 12 for i in range(cameras)]  # leaves the leader out
+        assert leader not in start
+        result = solve(problem, "bip", gap=0.0, symmetry=True, warm_start=start)
+        assert result.status == "optimal"
+        assert result.objective == brute_force(problem).value
+        assert result.info["symmetry_pairs"] > 0
+        assert result.info["warm_start_objective"] == problem.objective(start)
+        # HiGHS took the start (mapped onto the rows' side) as its first incumbent
+        first = next(value for _, value, _ in result.trace if value is not None)
+        assert first == problem.objective(start)

@@ -73,6 +73,40 @@ class Symmetries:
             result += [(leader, int(j)) for j in orbit if j != leader]
         return result
 
+    def canonical(self, placement: np.ndarray) -> np.ndarray:
+        """(K,) sorted candidate indices: an image of ``placement`` (indices) under the
+        symmetries found that satisfies every `pairs` constraint — the same objective and
+        feasibility, so it stays a valid start once the constraints are added. Level by
+        level, a chosen member of the leader's orbit is mapped onto the leader by a product
+        of that level's and later levels' generators (they fix the earlier leaders)."""
+        chosen = np.asarray(placement, np.int64)
+        for level, (leader, _) in enumerate(self.levels):
+            label = self.orbits(level)
+            members = chosen[label[chosen] == label[leader]]
+            if members.size == 0 or leader in members:
+                continue
+            generators = np.vstack([g for _, g in self.levels[level:]])
+            chosen = np.sort(_carrier(generators, int(members[0]), leader)[chosen])
+        return chosen
+
+
+def _carrier(generators: np.ndarray, source: int, target: int) -> np.ndarray:
+    """(N,) a product h of ``generators`` (G, N) with h[source] = target (breadth-first over
+    the orbit, at most one composition per orbit member); ``target`` must lie in the orbit."""
+    identity = np.arange(generators.shape[1])
+    reached = {source: identity}
+    frontier = [source]
+    while frontier and target not in reached:
+        following = []
+        for vertex in frontier:
+            for generator in generators:
+                image = int(generator[vertex])
+                if image not in reached:
+                    reached[image] = generator[reached[vertex]]
+                    following.append(image)
+        frontier = following
+    return reached[target]
+
 
 class _Refiner:
     """Colour refinement on the (R rows × N candidates) incidence matrix."""

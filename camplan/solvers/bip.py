@@ -64,6 +64,11 @@ class Bip(Solver):
         `camplan.problems.reductions`).
     presolve:
         HiGHS presolve on (default) or off.
+    symmetry:
+        Add the Schreier–Sims ordering rows y_a ≥ y_b of the candidate symmetries
+        `camplan.problems.symmetry` finds in the prepared problem (exact; off by default); a
+        warm start is mapped to its image that satisfies them. HiGHS's own symmetry detection
+        (``mip_detect_symmetry``) stays as ``highs_options`` set it (on by default).
     verbose:
         Print HiGHS's log.
     highs_options:
@@ -85,7 +90,8 @@ class Bip(Solver):
 
     def __init__(self, gap: float = 1e-4, threads: int | None = None,
                  warm_start: Any = None, heuristic_share: float = 0.2, collapse: bool = True,
-                 reduce: bool = True, presolve: bool = True, verbose: bool = False,
+                 reduce: bool = True, presolve: bool = True, symmetry: bool = False,
+                 verbose: bool = False,
                  highs_options: dict[str, Any] | None = None,
                  incumbents: Callable[[], Any] | None = None,
                  stop: Callable[[], bool] | None = None) -> None:
@@ -106,10 +112,10 @@ class Bip(Solver):
         self.collapse = collapse
         self.reduce = reduce
         self.presolve = presolve
+        self.symmetry = bool(symmetry)
         self.verbose = verbose
         self.highs_options = dict(highs_options or {})
         self.incumbents = incumbents
-        self.stop = stop
         self.stop = stop
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
@@ -131,15 +137,21 @@ class Bip(Solver):
             **self.highs_options,
         })
         _highs.use_threads(highs, self.threads)
+        symmetries = None
+        if self.symmetry:
+            symmetries = _add_ordering_rows(highs, reduced, formulation)
         if start_placement is not None:
             start = highspy.HighsSolution()
-            start.col_value = formulation.start(lift_back.to_reduced(start_placement)).tolist()
+            reduced_start = lift_back.to_reduced(start_placement)
+            if symmetries is not None:
+                reduced_start = symmetries.canonical(reduced_start)
+            start.col_value = formulation.start(reduced_start).tolist()
             highs.setSolution(start)
         trace = _highs.ProgressTrace(clock, self.stop)
         trace.attach(highs)
         handed = None
         if self.incumbents is not None:
-            handed = _UserSolutions(problem, formulation, lift_back, self.incumbents)
+            handed = _UserSolutions(problem, formulation, lift_back, self.incumbents, symmetries)
             highs.cbMipUserSolution.subscribe(handed)
         # Set last: the time spent building the model counts against the limit.
         remaining = clock.remaining()
@@ -175,18 +187,40 @@ class Bip(Solver):
             # Wall seconds inside highs.run(); the rest of `seconds` is camplan's own work.
             "backend_seconds": run_seconds,
             "user_solutions": None if handed is None else handed.given,
+            "symmetry_pairs": None if symmetries is None else len(symmetries.pairs()),
         }
         return self.finish(problem, clock, chosen, status, bound, trace.rows, message, details)
 
 
+def _add_ordering_rows(highs: Any, reduced: Problem, formulation: Any) -> Any:
+    """Add y_a − y_b ≥ 0 for every Schreier–Sims pair (a, b) of ``reduced``'s symmetries
+    (one `addRows` call) and return the `camplan.problems.symmetry.Symmetries`."""
+    import highspy
+
+    from camplan.problems.symmetry import find_symmetries
+
+    symmetries = find_symmetries(reduced)
+    pairs = np.array(symmetries.pairs(), np.int64).reshape(-1, 2)
+    if pairs.size:
+        columns = np.arange(formulation.n_columns)[formulation.columns["b"]]
+        count = pairs.shape[0]
+        highs.addRows(count, np.zeros(count), np.full(count, highspy.kHighsInf), 2 * count,
+                      np.arange(0, 2 * count, 2, dtype=np.int32),
+                      columns[pairs].ravel().astype(np.int32),
+                      np.tile([1.0, -1.0], count))
+    return symmetries
+
+
 class _UserSolutions:
     """HiGHS's user-solution callback: hands each feasible placement that ``incumbents``
-    returns to HiGHS as a full column vector of the reduced model."""
+    returns to HiGHS as a full column vector of the reduced model (mapped onto the
+    ordering rows' side when ``symmetries`` are broken)."""
 
     def __init__(self, problem: Problem, formulation: Any, lift_back: Any,
-                 incumbents: Callable[[], Any]) -> None:
+                 incumbents: Callable[[], Any], symmetries: Any = None) -> None:
         self.problem, self.formulation, self.lift_back = problem, formulation, lift_back
         self.incumbents = incumbents
+        self.symmetries = symmetries
         #: Placements handed to HiGHS so far.
         self.given = 0
 
@@ -194,6 +228,9 @@ class _UserSolutions:
         placement = self.incumbents()
         if placement is None or not self.problem.is_feasible(placement):
             return
-        columns = self.formulation.start(self.lift_back.to_reduced(placement))
+        reduced = self.lift_back.to_reduced(placement)
+        if self.symmetries is not None:
+            reduced = self.symmetries.canonical(reduced)
+        columns = self.formulation.start(reduced)
         event.data_in.setSolution(np.asarray(columns, dtype=np.float64))
         self.given += 1
