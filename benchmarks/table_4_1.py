@@ -7,18 +7,23 @@ Table 4.1; plus greedy against the optimum for k = 1 (the (1 − 1/e) guarantee)
 ``results/table_4_1.md`` and the convergence plot ``results/table_4_1_convergence.png``
 (objective vs seconds, one line per solver, seed 0).
 
-Proving the BIP optimum takes minutes to hours here, so BIP results are cached in
-``results/table_4_1_bip.json``, keyed by a digest of the problem (matrix, weights, groups, k,
-m): a changed environment or discretization is solved again. ``--rerun-bip`` ignores the
-cache; ``--bip-time-limit`` caps each BIP run (an unproven run reports its gap). The cache
-file is not ignored by git, so a committed cache would travel with a clone, but none has been
-committed so far: a fresh clone's first run solves all 12 BIPs. From the seconds in the
-committed ``results/table_4_1.md`` (complex1 328 s, square m = 2–8 3,481 s in all) and
-complex2, never proven here, running to the limit (default 7200 s), that is over three hours
-unless ``--bip-time-limit`` is lowered. Runs that find every BIP in the cache spend the rest:
-136 s at a load of 6–8 on 2 cores (148 s in all with ``--bip-time-limit 1``, 2026-12-15).
+The exact path (`BIP_OPTIONS`): ``bip`` (HiGHS, gap 0, one thread) warm-started by
+annealing (its placement is HiGHS's first incumbent and cutoff) with the Schreier–Sims
+symmetry-breaking rows of `camplan.problems.symmetry` (square: the dihedral group, 7 rows;
+complex1/complex2: none found). Chosen from short runs beside plain cold-start ``bip`` and
+``auto``: on square m = 4 the proof took 8.8 CPU s this way, 12.7 plain, 14.2 warm-started
+only, 12.4 with the rows only, 10.6 for ``auto`` (two threads; one run each, load 5–8);
+none of them is an order of magnitude faster, and the k = 2 proofs stay slow (the LP of
+max 2-coverage is weak).
 
-    python benchmarks/table_4_1.py               # everything (see the cache note above)
+BIP results are cached in ``results/table_4_1_bip.json``, committed with the table and keyed
+by a digest of the problem (matrix, weights, groups, k, m); an entry for a changed
+environment or discretization, or made by another exact path, is solved again.
+``--rerun-bip`` ignores the cache; ``--bip-time-limit`` caps each BIP run (default
+`BIP_TIME_LIMIT` = 300 s, so that a first run fits in about 45 minutes on a loaded machine);
+a run stopped by it reports its bound and gap.
+
+    python benchmarks/table_4_1.py --rerun-bip   # everything, solving every BIP again
     python benchmarks/table_4_1.py --seeds 3 --no-square
 """
 
@@ -27,6 +32,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import platform
 import time
 from pathlib import Path
@@ -36,6 +42,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from _report import machine_and_load, run_seconds
 
 from camplan import load_study
 from camplan.atomic import write_text
@@ -54,6 +61,12 @@ PAPER = {
 }
 PAPER_NAMES = {"complex1": "Environment 1", "complex2": "Environment 2"}
 TOLERANCE = {"annealing": 0.005, "metropolis": 0.01}
+#: The exact path of every BIP entry (see the module docstring for why this one).
+BIP_OPTIONS = {"gap": 0.0, "threads": 1, "warm_start": "annealing", "symmetry": True}
+BIP_METHOD = ("bip (HiGHS, gap 0, 1 thread) warm-started by annealing, with the "
+              "symmetry-breaking rows of camplan.problems.symmetry")
+#: Default cap per BIP run, seconds (the first run's budget; see the module docstring).
+BIP_TIME_LIMIT = 300.0
 
 
 def make_problem(environment: str, cameras: int, k: int) -> Problem:
@@ -77,20 +90,35 @@ class BipCache:
     def __init__(self, path: Path, rerun: bool) -> None:
         self.path = path
         self.entries = {} if rerun or not path.exists() else json.loads(path.read_text())
+        #: How many entries this run solved, and the keys it used (solved or read).
+        self.solved = 0
+        self.used: set[str] = set()
 
     def get(self, problem: Problem, label: str, time_limit: float) -> dict:
+        """The entry of ``problem``, solved by `BIP_OPTIONS` unless the file holds one by the
+        same method that is proven or had at least ``time_limit`` seconds."""
         key = digest(problem)
+        self.used.add(key)
         entry = self.entries.get(key)
-        if entry is None or (entry["status"] != "optimal" and entry["time_limit"] < time_limit):
+        if (entry is None or entry.get("method") != BIP_METHOD
+                or (entry["status"] != "optimal" and entry["time_limit"] < time_limit)):
             print(f"  bip {label}: solving (time limit {time_limit:g} s) ...", flush=True)
-            result = solve(problem, "bip", time_limit=time_limit, gap=0.0, threads=1)
-            entry = {"label": label, "objective": result.objective, "bound": result.bound,
-                     "gap": result.gap, "status": result.status, "seconds": result.seconds,
+            cpu = time.process_time()
+            result = solve(problem, "bip", time_limit=time_limit, **BIP_OPTIONS)
+            entry = {"label": label, "method": BIP_METHOD, "objective": result.objective,
+                     "bound": result.bound, "gap": result.gap, "status": result.status,
+                     "seconds": result.seconds, "cpu_seconds": time.process_time() - cpu,
+                     "load": os.getloadavg()[1], "nodes": result.info.get("nodes"),
+                     "warm_start_objective": result.info.get("warm_start_objective"),
+                     "symmetry_pairs": result.info.get("symmetry_pairs"),
                      "chosen": result.chosen.tolist(), "time_limit": time_limit,
                      "trace": [list(row) for row in result.trace],
-                     "when": time.strftime("%Y-%m-%d"), "threads": 1}
+                     "when": time.strftime("%Y-%m-%d"), "threads": BIP_OPTIONS["threads"]}
             self.entries[key] = entry
+            self.solved += 1
             write_text(self.path, json.dumps(self.entries, indent=1))
+            print(f"  bip {label}: {entry['status']} {entry['objective']:g} (bound "
+                  f"{entry['bound']}) in {entry['seconds']:.1f} s", flush=True)
         return entry
 
 
@@ -133,10 +161,8 @@ def environment_table(environment: str, bip: dict, rows: dict[str, dict]) -> lis
         gap_note = (f" (time limit: not proven, bound {bip['bound']:.0f}, gap {gap:.1%}; "
                     "ratios below are to this incumbent)")
         lines[2] = lines[2].replace("worst / BIP", "worst / BIP incumbent")
-    threads = bip.get("threads", 1)
-    lines.append(f"| bip (HiGHS, gap 0, {threads} thread{'s' if threads > 1 else ''}) | "
-                 f"{optimum:.0f}{gap_note} | 100% | {bip['seconds']:.1f} | {paper_ip} | 100% | "
-                 f"{paper['bip'][1]:g} |")
+    lines.append(f"| bip (exact path above) | {optimum:.0f}{gap_note} | 100% | "
+                 f"{bip['seconds']:.1f} | {paper_ip} | 100% | {paper['bip'][1]:g} |")
     for name in HEURISTICS:
         row = rows[name]
         worst = row["values"].min() / optimum
@@ -151,10 +177,18 @@ def environment_table(environment: str, bip: dict, rows: dict[str, dict]) -> lis
     return lines
 
 
+def bound_cell(bip: dict) -> str:
+    """'proven' or the bound and gap of a BIP stopped by its time limit."""
+    if bip["status"] == "optimal":
+        return "proven"
+    gap = (bip["bound"] - bip["objective"]) / bip["objective"]
+    return f"{bip['status']}: bound {bip['bound']:.0f}, gap {gap:.1%}"
+
+
 def square_table(bips: dict[int, dict], rows: dict[int, dict[str, dict]]) -> list[str]:
     lines = [
-        "| m | bip | bip s | " + " | ".join(HEURISTICS) + " |",
-        "|---|---|---|" + "---|" * len(HEURISTICS),
+        "| m | bip | bip proof | bip s | " + " | ".join(HEURISTICS) + " |",
+        "|---|---|---|---|" + "---|" * len(HEURISTICS),
     ]
     for m in sorted(bips):
         bip = bips[m]
@@ -163,7 +197,8 @@ def square_table(bips: dict[int, dict], rows: dict[int, dict[str, dict]]) -> lis
             values = rows[m][name]["values"]
             cells.append(f"{fmt_values(values)} ({values.min() / bip['objective']:.1%})")
         star = "" if bip["status"] == "optimal" else "*"
-        lines.append(f"| {m} | {bip['objective']:.0f}{star} | {bip['seconds']:.1f} | "
+        lines.append(f"| {m} | {bip['objective']:.0f}{star} | {bound_cell(bip)} | "
+                     f"{bip['seconds']:.1f} | "
                      + " | ".join(cells) + " |")
     return lines
 
@@ -209,10 +244,13 @@ def convergence_plot(path: Path, panels: dict[str, tuple[dict, dict]]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5, help="seeds per randomized solver")
-    parser.add_argument("--bip-time-limit", type=float, default=7200.0)
+    parser.add_argument("--bip-time-limit", type=float, default=BIP_TIME_LIMIT,
+                        help="seconds per BIP run (default %(default)g)")
     parser.add_argument("--rerun-bip", action="store_true", help="ignore the BIP cache")
     parser.add_argument("--no-square", action="store_true", help="skip the 2–8 camera sweep")
     args = parser.parse_args()
+    load_at_start = " / ".join(f"{value:.1f}" for value in os.getloadavg())
+    cpu_at_start = time.process_time()
     _coverage.warm_up()
     cache = BipCache(RESULTS / "table_4_1_bip.json", args.rerun_bip)
 
@@ -224,8 +262,12 @@ def main() -> None:
         f"{platform.python_version()}). FIX, 8 cameras, k = 2, one camera per mount location,"
         " as in §4.3.2. Randomized solvers: default options, seeds 0–"
         f"{args.seeds - 1}; seconds are wall time per solve (numba kernels compiled "
-        "beforehand). BIP: HiGHS with gap 0 on one thread, cached in "
-        "`results/table_4_1_bip.json` (keyed by a digest of the problem).",
+        "beforehand). BIP, the exact path: " + BIP_METHOD + " (`bip` with "
+        "`warm_start=\"annealing\", symmetry=True`; the rows exist only where symmetries are "
+        "found — square's dihedral group, none in complex1/complex2), time limit "
+        f"{args.bip_time_limit:g} s per run, seconds are wall time including the warm start; "
+        "cached in `results/table_4_1_bip.json` (keyed by a digest of the problem). "
+        "Plain `bip` from a cold start was not run here, so its seconds are not shown.",
         "",
         "**Our environments are not the dissertation's.** `complex1`/`complex2` are "
         "re-creations of Fig. 4.2 (obstacles, a secured area sampled 4× denser) with our "
@@ -247,15 +289,18 @@ def main() -> None:
                   f"{problem.n_candidates} candidates, {problem.matrix.nnz} non-zeros.", ""]
 
     lines += ["### Greedy against the optimum for k = 1 (guarantee: ≥ 1 − 1/e = 63.2 %)", "",
-              "| environment | greedy | BIP optimum | greedy / optimum | greedy's bound |",
-              "|---|---|---|---|---|"]
+              "| environment | greedy | BIP optimum | greedy / optimum | greedy's bound |"
+              " BIP proof | BIP s |",
+              "|---|---|---|---|---|---|---|"]
     for environment in ("complex1", "complex2", "square"):
         problem = make_problem(environment, 8, 1)
         bip = cache.get(problem, f"{environment} m=8 k=1", args.bip_time_limit)
         greedy = solve(problem, "greedy")
         bound = "—" if greedy.bound is None else f"{greedy.bound:.0f}"
-        lines.append(f"| {environment} | {greedy.objective:.0f} | {bip['objective']:.0f} | "
-                     f"{greedy.objective / bip['objective']:.1%} | {bound} |")
+        star = "" if bip["status"] == "optimal" else "*"
+        lines.append(f"| {environment} | {greedy.objective:.0f} | {bip['objective']:.0f}{star} |"
+                     f" {greedy.objective / bip['objective']:.1%} | {bound} | {bound_cell(bip)} |"
+                     f" {bip['seconds']:.1f} |")
     lines += ["", "The bound is 2 × objective here (one camera per location makes the "
               "constraint a matroid, where greedy guarantees 1/2); without location groups "
               "it is objective / (1 − 1/e).", ""]
@@ -270,7 +315,8 @@ def main() -> None:
                 name: fmt_values(rows_by_m[m][name]["values"]) for name in HEURISTICS},
                 flush=True)
         lines += ["### square, 2–8 cameras (§4.3.1, Fig. 4.1c–f)", "",
-                  "Objective (mean [min–max] over seeds) and worst seed / BIP optimum.", "",
+                  "Objective (mean [min–max] over seeds) and worst seed / BIP optimum "
+                  "(* : the BIP's incumbent, not proven within its time limit).", "",
                   *square_table(bips, rows_by_m), ""]
     lines += [
         "### Notes", "",
@@ -293,6 +339,11 @@ def main() -> None:
               f"![objective vs seconds]({plot.name})", "",
               "Best objective so far against wall time (log scale), seed 0 of every solver; "
               "the BIP line is HiGHS's incumbent when its run recorded a trace.", ""]
+    lines += ["### Run", "",
+              f"This run: {run_seconds():.0f} s wall, {time.process_time() - cpu_at_start:.0f} s"
+              f" CPU; {cache.solved} of {len(cache.used)} BIPs solved in it, the others "
+              "read from the cache. Load average (1 / 5 / 15 min) at the start: "
+              f"{load_at_start}. {machine_and_load()}.", ""]
     text = "\n".join(lines)
     write_text(RESULTS / "table_4_1.md", text)
     print(f"wrote {RESULTS / 'table_4_1.md'} and {plot}")
