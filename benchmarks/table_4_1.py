@@ -21,7 +21,12 @@ by a digest of the problem (matrix, weights, groups, k, m); an entry for a chang
 environment or discretization, or made by another exact path, is solved again.
 ``--rerun-bip`` ignores the cache; ``--bip-time-limit`` caps each BIP run (default
 `BIP_TIME_LIMIT` = 300 s, so that a first run fits in about 45 minutes on a loaded machine);
-a run stopped by it reports its bound and gap.
+a run stopped by it reports its bound and gap. Measured (2026-12-21, 2 cores shared with
+three other developers' jobs, load average 4.8–9): the first run with ``--rerun-bip`` took
+2,359 s wall (39 min; 1,183 s CPU) — 7 of the 12 BIPs stopped at the 300 s limit (complex1,
+complex2, square m = 3 and 5–8, all k = 2), the other 5 were proven in 113 s together; a
+second run without ``--rerun-bip``, every BIP read from the cache, reproduced the table
+but for the heuristics' seconds in 120 s wall (75 s CPU, load 3.8–6.1).
 
     python benchmarks/table_4_1.py --rerun-bip   # everything, solving every BIP again
     python benchmarks/table_4_1.py --seeds 3 --no-square
