@@ -10,11 +10,15 @@ Table 4.1; plus greedy against the optimum for k = 1 (the (1 − 1/e) guarantee)
 The exact path (`BIP_OPTIONS`): ``bip`` (HiGHS, gap 0, one thread) warm-started by
 annealing (its placement is HiGHS's first incumbent and cutoff) with the Schreier–Sims
 symmetry-breaking rows of `camplan.problems.symmetry` (square: the dihedral group, 7 rows;
-complex1/complex2: none found). Chosen from short runs beside plain cold-start ``bip`` and
-``auto``: on square m = 4 the proof took 8.8 CPU s this way, 12.7 plain, 14.2 warm-started
-only, 12.4 with the rows only, 10.6 for ``auto`` (two threads; one run each, load 5–8);
-none of them is an order of magnitude faster, and the k = 2 proofs stay slow (the LP of
-max 2-coverage is weak).
+complex1/complex2: none found). Compared in short runs (one each, load 3.7–8, CPU seconds
+to the proof), no path was consistently faster than plain cold-start ``bip``: square m = 4,
+k = 2: 8.8 this way, 12.7 plain, 14.2 warm-started only, 12.4 rows only, 10.6 ``auto`` (two
+threads); square m = 8, k = 1: 15.7 this way, 10.5 plain, 10.7 warm, 11.4 rows; complex2
+m = 8, k = 1: 20.9 warm, 14.0 plain (one run each: differences under ~1.5× are not shown
+to be real). The warm start is kept because most k = 2 runs end at the time limit, where the
+incumbent is then at least the annealing placement (in the committed run every BIP's answer
+equals its warm start's value); the k = 2 proofs stay slow either way (the LP of max
+2-coverage is weak).
 
 BIP results are cached in ``results/table_4_1_bip.json``, committed with the table and keyed
 by a digest of the problem (matrix, weights, groups, k, m); an entry for a changed
