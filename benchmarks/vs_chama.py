@@ -19,12 +19,13 @@ then get at least RATIO (5) × its proof time, so that their stop at the limit i
 lower bound on the ratio (capped by ``--max-others-limit``). Every hall run is a fresh
 process with a capped address space (``--memory-limit``), so its peak memory is measured
 and an out-of-memory or a crash is recorded instead of ending the benchmark. The run time
-of ``--large --huge`` is in the results file's first line.
+of ``--large --huge`` is in the results file's first line. The halls' runs and their
+report are in ``vs_chama_large.py``.
 
     pip install -e ".[bench]"        # chama, pyomo
     python benchmarks/vs_chama.py [--time-limit 60] [--studies room10 lab ...] [--no-synthetic]
                                   [--no-studies]
-    python benchmarks/vs_chama.py --large [--huge] [--large-time-limit 300]
+    python benchmarks/vs_chama.py --large [--huge | --huge-only] [--large-time-limit 300]
                                   [--huge-time-limit 600] [--max-others-limit 600]
                                   [--memory-limit 10]
 """
@@ -32,10 +33,7 @@ of ``--large --huge`` is in the results file's first line.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import os
-import resource
-import tempfile
 import time
 
 import numpy as np
@@ -210,78 +208,6 @@ LARGE = {"hall ~10⁴ rows": {"positions": 1_400},
 HUGE = {"hall ~10⁶ rows": {"positions": 800_000, "size": 80.0, "reach": 2.0}}
 
 
-def _isolated_child(kind: str, path: str, limit: float, memory_gib: float | None,
-                    connection) -> None:
-    """One timed run in a fresh process: warm-up on a small instance (imports, JIT, HiGHS's
-    threads, Pyomo's plugin), then the instance of ``path``; sends the run's dict with the
-    process's peak RSS. Above ``memory_gib`` of address space, allocations fail."""
-    if memory_gib is not None:
-        cap = int(memory_gib * 2**30)
-        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
-    saved = np.load(path)
-    problem = Problem.from_coverage(
-        sp.csr_matrix((saved["data"], saved["indices"], saved["indptr"]),
-                      shape=tuple(saved["shape"])),
-        "fix", k=1, cameras=int(saved["cameras"]), groups=saved["groups"],
-        weights=saved["weights"])
-    small = synthetic(10)
-    try:
-        if kind == "chama":
-            solver = pyomo_solver_name()
-            run_chama(small, solver, 10.0)
-            run = run_chama(problem, solver, limit)
-        else:
-            run_camplan(small, 10.0, kind)
-            run = run_camplan(problem, limit, kind)
-            run.pop("trace")
-    except MemoryError:
-        run = {"seconds": None, "objective": None, "bound": None,
-               "status": f"out of memory (address space capped at {memory_gib:g} GiB)"}
-    run["peak_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    connection.send(run)
-
-
-def run_isolated(kind: str, path: str, limit: float, memory_gib: float | None,
-                 grace: float = 600.0) -> dict:
-    """``kind`` ("bip", "bip-benders" or "chama") on the saved instance ``path`` in a spawned
-    process, so that its peak memory is its own and an out-of-memory, a crash or a run past
-    ``limit + grace`` seconds is recorded as its status instead of ending the benchmark."""
-    context = multiprocessing.get_context("spawn")
-    receiver, sender = context.Pipe(duplex=False)
-    process = context.Process(target=_isolated_child,
-                              args=(kind, path, limit, memory_gib, sender))
-    started = time.perf_counter()
-    process.start()
-    sender.close()
-    run = None
-    try:
-        if receiver.poll(limit + grace):
-            run = receiver.recv()
-    except EOFError:  # the child died without answering
-        run = None
-    process.join(timeout=10)
-    if process.is_alive():
-        process.kill()
-        process.join()
-    if run is None:
-        status = (f"killed {limit + grace:g} s after the start" if process.exitcode in
-                  (-9, None) else f"crashed (exit code {process.exitcode}; out of memory?)")
-        run = {"seconds": time.perf_counter() - started, "objective": None, "bound": None,
-               "status": status, "peak_mib": None}
-    return run
-
-
-def save_instance(problem: Problem, path: str) -> None:
-    """What `_isolated_child` reads back: the (collapsed) matrix, weights, m and groups."""
-    matrix = problem.matrix.tocsr()
-    groups = np.full(problem.n_candidates, -1)
-    members = problem.groups.tocoo()
-    groups[members.col] = members.row
-    np.savez(path, data=matrix.data, indices=matrix.indices, indptr=matrix.indptr,
-             shape=np.array(matrix.shape), weights=problem.weights, groups=groups,
-             cameras=problem.cameras)
-
-
 def instances(names: list[str] | None, with_synthetic: bool,
               with_studies: bool = True) -> list[tuple[str, Problem]]:
     found = []
@@ -317,6 +243,8 @@ def main() -> None:
     parser.add_argument("--large", action="store_true",
                         help="instead: the ~10⁴/10⁵-row halls → results/vs_chama_large.md")
     parser.add_argument("--huge", action="store_true", help="with --large: the ~10⁶-row hall")
+    parser.add_argument("--huge-only", action="store_true",
+                        help="with --large: only the ~10⁶-row hall")
     parser.add_argument("--large-time-limit", type=float, default=300.0,
                         help="bip-benders' limit on the halls (s)")
     parser.add_argument("--huge-time-limit", type=float, default=600.0,
@@ -327,6 +255,8 @@ def main() -> None:
                         help="address space of each hall run (GiB)")
     args = parser.parse_args()
     if args.large:
+        from vs_chama_large import main_large
+
         return main_large(args)
     began = time.perf_counter()
 
@@ -427,120 +357,6 @@ def main() -> None:
     write_result("vs_chama.md", "camplan vs chama (same coverage matrices)", body, __file__)
 
 
-#: bip and chama get at least this multiple of bip-benders' proof time on a hall, so that
-#: a stop at their limit shows a ratio ≥ RATIO (their proof would take longer than the limit).
-RATIO = 5.0
-
-#: Seconds past its limit after which a hall run is killed (chama's Pyomo model building is
-#: outside HiGHS's time limit).
-GRACE = 120.0
-
-
-def main_large(args: argparse.Namespace) -> None:
-    """The halls: bip-benders first, then bip and chama with a limit of at least RATIO × its
-    proof time; each run in its own process (peak memory, out-of-memory recorded). The
-    results file is rewritten after every hall."""
-    began = time.perf_counter()
-    sizes = {**LARGE, **(HUGE if args.huge else {})}
-    rows, verdicts = [], []
-    with tempfile.TemporaryDirectory() as folder:
-        for name, parameters in sizes.items():
-            started = time.perf_counter()
-            problem = hall(**parameters)
-            built = time.perf_counter() - started
-            print(f"{name}: {problem.n_targets} rows × {problem.n_candidates}, "
-                  f"{problem.matrix.nnz} non-zeros, built in {built:.0f} s", flush=True)
-            path = os.path.join(folder, "hall.npz")
-            save_instance(problem, path)
-            limit = args.huge_time_limit if name in HUGE else args.large_time_limit
-            benders = run_isolated("bip-benders", path, limit, args.memory_limit, GRACE)
-            others_limit = limit
-            if benders["status"] == "optimal":
-                others_limit = max(others_limit, np.ceil(1.02 * RATIO * benders["seconds"]))
-            others_limit = min(others_limit, args.max_others_limit)
-            ours = run_isolated("bip", path, others_limit, args.memory_limit, GRACE)
-            theirs = run_isolated("chama", path, others_limit, args.memory_limit, GRACE)
-            rows.append(large_row(name, problem, parameters, built, limit,
-                                  others_limit, benders, ours, theirs))
-            verdicts.append(benders_verdict(problem, ours, benders, theirs))
-            print(" | ".join(str(v) for v in rows[-1]), flush=True)
-            pending = [other for other in sizes if other not in
-                       [row[0] for row in rows]]
-            write_large(args, rows, verdicts, (time.perf_counter() - began) / 60, pending)
-
-
-def write_large(args: argparse.Namespace, rows: list, verdicts: list, minutes: float,
-                pending: list[str]) -> None:
-    """results/vs_chama_large.md from the halls run so far (``pending``: not yet run)."""
-    import chama
-    import pyomo.version
-
-    met = [v for v in verdicts if v is not None]
-    body = "\n\n".join([
-        (f"PARTIAL: {', '.join(pending)} not run yet; " if pending else "")
-        + f"Run time of this benchmark: {minutes:.0f} min "
-        f"(`python benchmarks/vs_chama.py --large{' --huge' if args.huge else ''}`); "
-        f"machine load (os.getloadavg, 1/5/15 min) at the end: {load()}.",
-        "k = 1 FIX on synthetic halls (`hall` in the script: wall candidates, 60° field of "
-        "view, random reach, random target positions × 16 facings), collapsed before anyone "
-        "sees them, so all three solve the same rows. `bip-benders` (branch-and-Benders-cut "
-        "after Cordeau, Furini & Ljubić 2019, SCIP) runs first with a limit of "
-        f"{args.large_time_limit:g} s ({args.huge_time_limit:g} s on the ~10⁶-row hall); "
-        f"`bip` (compact model, HiGHS) and chama {chama.__version__} (Pyomo "
-        f"{pyomo.version.version}, HiGHS through `{pyomo_solver_name()}`) then get "
-        "max(that limit, "
-        f"{RATIO:g} × 1.02 × bip-benders' proof time), at most {args.max_others_limit:g} s. "
-        "So when they stop at that limit their proof would take longer than the seconds "
-        "they ran, and the ratio shown as '≥ x' is a lower bound (their seconds / "
-        "bip-benders' seconds). A run still "
-        f"going {GRACE:g} s past its limit is killed and recorded so. Each run is a "
-        "fresh process (warmed up on a 10 m room first; timing from the `Problem`, for chama "
-        "from its input tables) with its address space capped at "
-        f"{args.memory_limit:g} GiB; 'peak MiB' is that process's peak resident memory, the "
-        "matrix included. Default relative gap 1e-4 everywhere.",
-        markdown_table(["instance", "rows × candidates", "non-zeros", "m", "build s",
-                        "limits s (benders / others)", "bip-benders: value / bound (status)",
-                        "bip-benders s", "bip-benders peak MiB", "bip: value / bound (status)",
-                        "bip s", "bip peak MiB", "chama: value / bound (status)", "chama s",
-                        "chama peak MiB", "bip s / benders s", "chama s / benders s",
-                        "result"], rows),
-        f"At ≥ 10⁵ rows, bip-benders proved the optimum at least {RATIO:g}× faster than both "
-        f"(a side stopped at its limit counts as slower only when that limit is ≥ {RATIO:g}× "
-        f"bip-benders' time) on {sum(met)} of {len(met)} instances. Where two sides proved "
-        "an optimum it is the same one, unless the row says otherwise.",
-    ])
-    write_result("vs_chama_large.md", "bip-benders vs bip and chama at 10⁴–10⁶ rows", body,
-                 __file__)
-
-
-def large_row(name: str, problem: Problem, parameters: dict, built: float,
-              benders_limit: float, others_limit: float, benders: dict, ours: dict,
-              theirs: dict) -> list:
-    def ratio(run: dict) -> str:
-        if benders["status"] != "optimal" or not benders["seconds"]:
-            return "–"
-        if run["status"] == "optimal":
-            return f"{run['seconds'] / benders['seconds']:.2f}"
-        if run["objective"] is not None or run["status"].startswith("killed"):
-            # It ran this long without a proof (HiGHS may stop a little before the limit we
-            # gave, on its own clock), so its proof would take longer.
-            return f"≥ {run['seconds'] / benders['seconds']:.2f}"
-        return "–"  # out of memory or crashed: no time to compare
-
-    def peak(run: dict) -> str:
-        return "–" if run.get("peak_mib") is None else f"{run['peak_mib']:.0f}"
-
-    def seconds(run: dict) -> str:
-        return "–" if run["seconds"] is None else f"{run['seconds']:.2f}"
-
-    result = benders_result(benders, ours, theirs)
-    return [name, f"{problem.n_targets} × {problem.n_candidates}", problem.matrix.nnz,
-            problem.cameras, f"{built:.0f}", f"{benders_limit:g} / {others_limit:g}",
-            shown(benders), seconds(benders), peak(benders), shown(ours), seconds(ours),
-            peak(ours), shown(theirs), seconds(theirs), peak(theirs), ratio(ours),
-            ratio(theirs), result]
-
-
 def shown(run: dict) -> str:
     """'value / bound (status)' of a run."""
     value = "–" if run["objective"] is None else f"{run['objective']:g}"
@@ -582,19 +398,6 @@ def benders_row(name: str, problem: Problem, limit: float, ours: dict, benders: 
             shown(theirs), f"{theirs['seconds']:.2f}",
             f"{ours['seconds'] / benders['seconds']:.2f}",
             f"{theirs['seconds'] / benders['seconds']:.2f}", result]
-
-
-def benders_verdict(problem: Problem, ours: dict, benders: dict, theirs: dict) -> bool | None:
-    """At ≥ 10⁵ rows: did bip-benders prove the optimum ≥ RATIO× faster than both? A side
-    that stopped at its limit counts as slower only if it ran ≥ RATIO × bip-benders' time
-    (a crash or an out-of-memory counts as not proving). None below 10⁵ rows."""
-    if problem.n_targets < 90_000:
-        return None
-    if benders["status"] != "optimal":
-        return False
-    return all((other["seconds"] or 0.0) >= RATIO * benders["seconds"]
-               if other["status"] == "optimal" or other["objective"] is not None
-               else True for other in (ours, theirs))
 
 
 if __name__ == "__main__":
