@@ -11,6 +11,7 @@ table.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import multiprocessing
 import os
 import resource
@@ -121,6 +122,16 @@ RATIO = 5.0
 GRACE = 120.0
 
 
+#: chama's run when chama or Pyomo is not importable here (``pip install -e ".[bench]"``).
+NOT_INSTALLED = {"seconds": None, "objective": None, "bound": None, "status": "not installed",
+                 "peak_mib": None}
+
+
+def chama_installed() -> bool:
+    """Whether chama and Pyomo are importable (else chama's runs are recorded as not run)."""
+    return all(importlib.util.find_spec(name) is not None for name in ("chama", "pyomo"))
+
+
 def main_large(args: argparse.Namespace) -> None:
     """The halls: bip-benders first, then bip and chama with a limit of at least RATIO × its
     proof time; each run in its own process (peak memory, out-of-memory recorded). The
@@ -144,7 +155,8 @@ def main_large(args: argparse.Namespace) -> None:
                 others_limit = max(others_limit, np.ceil(1.02 * RATIO * benders["seconds"]))
             others_limit = min(others_limit, args.max_others_limit)
             ours = run_isolated("bip", path, others_limit, args.memory_limit, GRACE)
-            theirs = run_isolated("chama", path, others_limit, args.memory_limit, GRACE)
+            theirs = (run_isolated("chama", path, others_limit, args.memory_limit, GRACE)
+                      if chama_installed() else dict(NOT_INSTALLED))
             rows.append(large_row(name, problem, parameters, built, limit,
                                   others_limit, benders, ours, theirs))
             verdicts.append(benders_verdict(problem, ours, benders, theirs))
@@ -157,9 +169,15 @@ def main_large(args: argparse.Namespace) -> None:
 def write_large(args: argparse.Namespace, rows: list, verdicts: list, minutes: float,
                 pending: list[str]) -> None:
     """results/vs_chama_large.md from the halls run so far (``pending``: not yet run)."""
-    import chama
-    import pyomo.version
+    if chama_installed():
+        import chama
+        import pyomo.version
 
+        about_chama = (f"chama {chama.__version__} (Pyomo {pyomo.version.version}, HiGHS "
+                       f"through `{pyomo_solver_name()}`)")
+    else:
+        about_chama = ("chama (NOT INSTALLED in this run: its column is empty and the "
+                       "comparison with it is not judged; `pip install -e \".[bench]\"`)")
     met = [v for v in verdicts if v is not None]
     body = "\n\n".join([
         (f"PARTIAL: {', '.join(pending)} not run yet; " if pending else "")
@@ -171,8 +189,7 @@ def write_large(args: argparse.Namespace, rows: list, verdicts: list, minutes: f
         "sees them, so all three solve the same rows. `bip-benders` (branch-and-Benders-cut "
         "after Cordeau, Furini & Ljubić 2019, SCIP) runs first with a limit of "
         f"{args.large_time_limit:g} s ({args.huge_time_limit:g} s on the ~10⁶-row hall); "
-        f"`bip` (compact model, HiGHS) and chama {chama.__version__} (Pyomo "
-        f"{pyomo.version.version}, HiGHS through `{pyomo_solver_name()}`) then get "
+        f"`bip` (compact model, HiGHS) and {about_chama} then get "
         "max(that limit, "
         f"{RATIO:g} × 1.02 × bip-benders' proof time), at most {args.max_others_limit:g} s. "
         "So when they stop at that limit their proof would take longer than the seconds "
@@ -191,7 +208,8 @@ def write_large(args: argparse.Namespace, rows: list, verdicts: list, minutes: f
                         "result"], rows),
         f"At ≥ 10⁵ rows, bip-benders proved the optimum at least {RATIO:g}× faster than both "
         f"(a side stopped at its limit counts as slower only when that limit is ≥ {RATIO:g}× "
-        f"bip-benders' time) on {sum(met)} of {len(met)} instances. Where two sides proved "
+        f"bip-benders' time; a side that did not run leaves the instance unjudged) on "
+        f"{sum(met)} of {len(met)} judged instances. Where two sides proved "
         "an optimum it is the same one, unless the row says otherwise.",
     ])
     write_result("vs_chama_large.md", "bip-benders vs bip and chama at 10⁴–10⁶ rows", body,
@@ -234,8 +252,10 @@ def large_row(name: str, problem: Problem, parameters: dict, built: float,
 def benders_verdict(problem: Problem, ours: dict, benders: dict, theirs: dict) -> bool | None:
     """At ≥ 10⁵ rows: did bip-benders prove the optimum ≥ RATIO× faster than both? A side
     that stopped at its limit counts as slower only if it ran ≥ RATIO × bip-benders' time
-    (a crash or an out-of-memory counts as not proving). None below 10⁵ rows."""
-    if problem.n_targets < 90_000:
+    (a crash or an out-of-memory counts as not proving). None below 10⁵ rows, or when a side
+    did not run (not installed)."""
+    if problem.n_targets < 90_000 or NOT_INSTALLED["status"] in (ours["status"],
+                                                                 theirs["status"]):
         return None
     if benders["status"] != "optimal":
         return False

@@ -67,7 +67,10 @@ class CoverageBlocks:
         #: (n_blocks,) Σ w over each block: θ_B's upper bound.
         self.block_weight = np.bincount(self.label, weights=self.weights,
                                         minlength=self.n_blocks)
-        self._transpose = self.matrix.T.tocsr()
+        #: The rows grouped by block: block b holds rows ``by_block[start[b]:start[b + 1]]``.
+        self.by_block = np.argsort(self.label, kind="stable")
+        self.start = np.concatenate(([0], np.cumsum(np.bincount(self.label,
+                                                                minlength=self.n_blocks))))
 
     def coverage(self, y: np.ndarray) -> np.ndarray:
         """(M,) Σ_i a_ji y_i."""
@@ -78,14 +81,26 @@ class CoverageBlocks:
         capped = np.minimum(self.coverage(y), 1.0)
         return self.weighted_membership @ capped
 
-    def cuts(self, y: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
-        """The cuts at y: (constants (n_blocks,), coefficients (n_blocks, N) CSR) such that
-        θ_B ≤ constant_B + coefficient_B · y' for every y' ∈ [0, 1]^N, with equality at y' = y
-        (so constant_B + coefficient_B · y = f_B(y))."""
-        covered = self.coverage(y) >= 1.0 - COVERED
-        constants = np.bincount(self.label[covered], weights=self.weights[covered],
-                                minlength=self.n_blocks)
-        open_weights = self.weighted_membership @ sp.diags((~covered).astype(np.float64))
-        coefficients = (open_weights @ self.matrix).tocsr()
+    def cuts(self, y: np.ndarray, which: np.ndarray | None = None
+             ) -> tuple[np.ndarray, sp.csr_matrix]:
+        """The cuts at y of the blocks ``which`` (default all; K of them): (constants (K,),
+        coefficients (K, N) CSR) such that θ_B ≤ constant_B + coefficient_B · y' for every
+        y' ∈ [0, 1]^N, with equality at y' = y (so constant_B + coefficient_B · y = f_B(y)).
+        Only the rows of those blocks are read: the cost is their non-zeros."""
+        if which is None:
+            which = np.arange(self.n_blocks)
+        which = np.asarray(which, dtype=np.int64)
+        lengths = self.start[which + 1] - self.start[which]
+        rows = self.by_block[np.repeat(self.start[which] - np.cumsum(lengths) + lengths,
+                                       lengths) + np.arange(lengths.sum())]
+        local = np.repeat(np.arange(which.size), lengths)  # row → its place in ``which``
+        part = self.matrix[rows]
+        covered = part @ np.asarray(y, dtype=np.float64) >= 1.0 - COVERED
+        weights = self.weights[rows]
+        constants = np.bincount(local[covered], weights=weights[covered],
+                                minlength=which.size)
+        open_weights = sp.csr_matrix((weights * ~covered, (local, np.arange(rows.size))),
+                                     shape=(which.size, rows.size))
+        coefficients = (open_weights @ part).tocsr()
         coefficients.eliminate_zeros()
         return constants, coefficients

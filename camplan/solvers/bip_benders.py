@@ -87,40 +87,42 @@ def _handler_classes():
             y = np.clip([value(solution, v) for v in self.y], 0.0, 1.0)
             return y, np.array([value(solution, v) for v in self.theta])
 
-        def _violated(self, solution) -> tuple[np.ndarray, np.ndarray, Any, np.ndarray]:
-            y, theta = self._point(solution)
-            constants, coefficients = self.blocks.cuts(y)
-            values = constants + coefficients @ y
-            return np.flatnonzero(theta - values > self.tolerance), constants, coefficients, y
-
         def _separate(self, force: bool) -> dict:
             if interrupt.requested():
                 self.model.interruptSolve()
-            violated = np.zeros(0, np.int64)
+            y, theta = self._point(None)
+            # The cut at any point, evaluated at y, is ≥ f_B(y) (it is a supporting
+            # hyperplane of the concave f_B): only the blocks with θ_B > f_B(y) can have a
+            # violated cut, and only their rows are read.
+            open_blocks = np.flatnonzero(theta - self.blocks.values(y) > self.tolerance)
+            if not open_blocks.size:
+                return {"result": SCIP_RESULT.FEASIBLE if force else SCIP_RESULT.DIDNOTFIND}
+            found = False
             if not force and self.core is not None and self.model.getDepth() == 0:
-                y, theta = self._point(None)
                 point = STABILIZATION * y + (1.0 - STABILIZATION) * self.core
                 self.core = point
-                constants, coefficients = self.blocks.cuts(point)
-                violated = np.flatnonzero(theta - (constants + coefficients @ y)
-                                          > self.tolerance)
-            if not violated.size:
-                violated, constants, coefficients, _ = self._violated(None)
-            if not violated.size:
-                return {"result": SCIP_RESULT.FEASIBLE if force else SCIP_RESULT.DIDNOTFIND}
+                constants, coefficients = self.blocks.cuts(point, open_blocks)
+                keep = (theta[open_blocks] - (constants + coefficients @ y)
+                        > self.tolerance[open_blocks])
+                found = bool(keep.any())
+            if not found:
+                constants, coefficients = self.blocks.cuts(y, open_blocks)
+                keep = np.ones(open_blocks.size, dtype=bool)
+            violated = np.flatnonzero(keep)
             if self._transformed is None:
                 get = self.model.getTransformedVar
                 self._transformed = ([get(v) for v in self.y], [get(v) for v in self.theta])
             y_vars, theta_vars = self._transformed
             self.rounds += 1
             cutoff = False
-            for block in violated:
+            for place in violated:
+                block = open_blocks[place]
                 row = self.model.createEmptyRowUnspec(
-                    name=f"benders_{self.cuts_added}", lhs=None, rhs=float(constants[block]),
+                    name=f"benders_{self.cuts_added}", lhs=None, rhs=float(constants[place]),
                     local=False, removable=True)
                 self.model.cacheRowExtensions(row)
                 self.model.addVarToRow(row, theta_vars[block], 1.0)
-                start, end = coefficients.indptr[block], coefficients.indptr[block + 1]
+                start, end = coefficients.indptr[place], coefficients.indptr[place + 1]
                 for column, coefficient in zip(coefficients.indices[start:end],
                                                coefficients.data[start:end], strict=True):
                     self.model.addVarToRow(row, y_vars[column], -float(coefficient))
@@ -328,6 +330,11 @@ class BipBenders(Solver):
         model.addPyCons(constraint)
         progress = progress_class(clock)
         model.includeEventhdlr(progress, "camplan_progress", "trace and Ctrl-C")
+        if fix and _integral(reduced.weights) and _integral(np.array([reduced.penalty])):
+            # Every solution with θ_B = f_B(y) (and an optimal one has it) has an integral
+            # objective; SCIP then rounds its dual bound, so a bound below incumbent + 1 is a
+            # proof (θ is continuous, so SCIP cannot see this itself).
+            model.setObjIntegral()
         model.setParam("limits/gap", self.gap)
         model.setParam("randomization/randomseedshift", int(seed % 2_147_483_647))
         model.setParam("display/verblevel", 4 if self.verbose else 0)
@@ -392,6 +399,11 @@ class BipBenders(Solver):
             "presolve": "off" if report is None else report.summary(),
         }
         return self.finish(problem, clock, chosen, status, bound, progress.rows, message, info)
+
+
+def _integral(values: np.ndarray) -> bool:
+    """Whether every value is an integer (to within 1e-9)."""
+    return bool(np.all(np.abs(values - np.round(values)) <= 1e-9))
 
 
 def _core_point(problem: Problem) -> np.ndarray:
