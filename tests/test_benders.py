@@ -60,6 +60,20 @@ def test_cuts_are_valid_everywhere_and_tight_at_integer_points():
     assert blocks.block_weight.sum() == pytest.approx(weights.sum())
 
 
+def test_cuts_of_some_blocks_are_those_rows_of_all_cuts():
+    rng = np.random.default_rng(4)
+    matrix = random_coverage(rng, 400, 30, 0.1)
+    blocks = CoverageBlocks(matrix, rng.random(400), 11)
+    at = rng.random(30) * 0.4
+    constants, coefficients = blocks.cuts(at)
+    which = np.array([7, 0, 3, 10])
+    some_constants, some = blocks.cuts(at, which)
+    assert some.shape == (4, 30)
+    assert some_constants == pytest.approx(constants[which])
+    assert some.toarray() == pytest.approx(coefficients[which].toarray())
+    assert some_constants + some @ at == pytest.approx(blocks.values(at)[which])
+
+
 def test_unsupported_problems_are_refused():
     rng = np.random.default_rng(3)
     matrix = random_coverage(rng, 30, 8, 0.3)

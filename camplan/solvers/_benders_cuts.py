@@ -13,8 +13,10 @@ gives the cut (a supporting hyperplane of f_B at y*, the optimality cut of the L
     θ_B ≤ Σ_{j∈B, s_j≥1} w_j + Σ_i y_i · Σ_{j∈B, s_j<1} w_j a_ji.
 
 It is valid for every y ∈ [0, 1]^N because each row's min(1, ·) is at most either piece; at an
-integer y it is tight, so θ_B = f_B(y) exactly. All blocks are separated at once with two
-sparse products (no loop over rows or pairs).
+integer y it is tight, so θ_B = f_B(y) exactly. The blocks asked for are separated at once
+with two sparse products over their rows only (no loop over rows or pairs); since the cut at
+any point, evaluated at y, is ≥ f_B(y), only blocks with θ_B > f_B(y) (found by one product,
+`values`) can have a violated cut, and only they need computing.
 """
 
 from __future__ import annotations
