@@ -61,6 +61,11 @@ STATUS_MAP = {
 #: Weight of the LP point in the in-out separation point (the rest is the core point).
 STABILIZATION = 0.5
 
+#: SCIP's LP-diving heuristics (and intshifting), switched off: see `BipBenders._solve`.
+DIVING = ("actconsdiving", "adaptivediving", "coefdiving", "distributiondiving",
+          "farkasdiving", "fracdiving", "guideddiving", "linesearchdiving", "pscostdiving",
+          "veclendiving", "intshifting")
+
 #: Relative violation above which a cut is added (θ_B − f_B > VIOLATION · max(1, W_B)).
 VIOLATION = 1e-6
 
@@ -348,6 +353,16 @@ class BipBenders(Solver):
         # the optimum (`results/vs_chama.md`) where it had stopped at 120 s with a 1 % gap.
         for heuristic in ("rens", "feaspump", "conflictdiving"):
             model.setParam(f"heuristics/{heuristic}/freq", -1)
+        # The diving heuristics and intshifting re-solve the master LP along a dive: on the
+        # ~10⁶-row hall they took 92 of 600 s (adaptive 29, pscost 24, distribution 17,
+        # frac 14, intshifting 8) and found nothing; on the 10⁵-row hall every improvement
+        # came from node LP solutions and strong branching, none from them.
+        for heuristic in DIVING:
+            if _has_param(model, f"heuristics/{heuristic}/freq"):
+                model.setParam(f"heuristics/{heuristic}/freq", -1)
+        # Strong branching on the dense master LP took 168 of those 600 s for 11 nodes;
+        # pseudo-costs count as reliable after one strong-branching observation.
+        model.setParam("branching/relpscost/maxreliable", 1.0)
         for key, value in self.scip_params.items():
             model.setParam(key, value)
         if start_placement is not None:
@@ -399,6 +414,15 @@ class BipBenders(Solver):
             "presolve": "off" if report is None else report.summary(),
         }
         return self.finish(problem, clock, chosen, status, bound, progress.rows, message, info)
+
+
+def _has_param(model, name: str) -> bool:
+    """Whether this SCIP has the parameter ``name`` (heuristics differ between versions)."""
+    try:
+        model.getParam(name)
+    except KeyError:
+        return False
+    return True
 
 
 def _integral(values: np.ndarray) -> bool:
