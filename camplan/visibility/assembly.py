@@ -14,6 +14,7 @@ is read once, and the writes of a window stay within a few MB.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -70,53 +71,84 @@ def _scatter_window(rows, cols, data, segments, pointer, cursor, indices, values
         pointer[k] = e
 
 
-def assemble(results: list[Any], shape: tuple[int, int], workers: int = 1) -> sp.csr_matrix:
-    """The canonical CSR (sorted indices, float32; binary blocks are 1) of the tiles' blocks
-    (:class:`~.tiles.TileResult`: ``tile``, ``rows``, ``cols``, ``data``).
+class Assembly:
+    """The CSR of blocks handed in one at a time (:meth:`add`, as the tiles finish), so the
+    per-block work — counting each row's entries, locating each candidate's run — overlaps
+    the tiles still running; :meth:`csr` then allocates and fills the CSR."""
 
-    With ``workers`` > 1 the fill runs on as many threads, each filling its own range of
-    rows (of about equal nonzeros) window by window. The result does not depend on the order
-    of ``results`` nor on ``workers``."""
-    m, n = shape
-    results = sorted(results, key=lambda r: (r.tile.cam_lo, r.tile.pos_lo))
-    counts = np.zeros(m, dtype=np.int64)
-    for r in results:  # O(nnz) in all: no (M,) temporary per block
-        _count_rows(r.rows, counts)
-    nnz = int(counts.sum())
-    index = np.int32 if max(m, n, nnz) < 2**31 - 1 else np.int64
-    indptr = np.zeros(m + 1, dtype=index)
-    np.cumsum(counts, out=indptr[1:])
-    indices = np.empty(nnz, dtype=index)
-    values = np.ones(nnz, dtype=np.float32)  # binary blocks keep these
-    cursor = indptr[:-1].astype(np.int64)
-    empty = np.zeros(0, np.float32)
-    # each block's runs of one candidate: entries segments[k]:segments[k + 1]
-    segments = [np.searchsorted(r.cols, np.arange(r.tile.cam_lo, r.tile.cam_hi + 1))
-                for r in results]
-    workers = max(1, min(workers, nnz // ASSEMBLY_NONZEROS))
-    windows = max(1, min(-(-nnz // (WINDOW_NONZEROS * workers)),
-                         MAX_CALLS // max(len(results), 1)))
+    def __init__(self, shape: tuple[int, int]) -> None:
+        self.shape = shape
+        #: counts[1 + i]: entries of row i so far (int64, (M + 1,); the prefix sum in place
+        #: gives the row pointers, and then serves the fill as each row's next slot)
+        self.counts = np.zeros(shape[0] + 1, dtype=np.int64)
+        self.blocks: list[Any] = []
+        self.segments: list[np.ndarray] = []
 
-    def fill(row_lo: int, row_hi: int) -> None:
-        pointers = []
-        for r, segment in zip(results, segments, strict=True):
-            pointer = np.empty(segment.size - 1, np.int64)
-            _seek(r.rows, segment, row_lo, pointer)
-            pointers.append(pointer)
-        ends = np.searchsorted(indptr, np.linspace(indptr[row_lo], indptr[row_hi],
-                                                   windows + 1)[1:-1])
-        for window_hi in [*np.clip(ends, row_lo, row_hi).tolist(), row_hi]:
-            for r, segment, pointer in zip(results, segments, pointers, strict=True):
-                _scatter_window(r.rows, r.cols, empty if r.data is None else r.data, segment,
-                                pointer, cursor, indices, values, window_hi)
+    def add(self, result: Any) -> None:
+        """Count one block (a :class:`~.tiles.TileResult`) in; it is kept until :meth:`csr`."""
+        _count_rows(result.rows, self.counts[1:])
+        self.blocks.append(result)
+        # the block's runs of one candidate: entries segments[k]:segments[k + 1]
+        self.segments.append(np.searchsorted(result.cols, np.arange(result.tile.cam_lo,
+                                                                    result.tile.cam_hi + 1)))
 
-    if workers == 1:
-        fill(0, m)
-    else:
-        edges = np.searchsorted(indptr, np.linspace(0, nnz, workers + 1)[1:-1])
-        edges = [0, *edges.tolist(), m]
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            list(pool.map(fill, edges[:-1], edges[1:]))
-    matrix = sp.csr_matrix((values, indices, indptr), shape=shape)
-    matrix.has_sorted_indices = True
-    return matrix
+    def csr(self, workers: int = 1) -> sp.csr_matrix:
+        """The canonical CSR (sorted indices, float32; binary blocks are 1) of the blocks
+        added; call it once (the counts become the row pointers). With ``workers`` > 1 the
+        fill runs on as many threads, each filling its own range of rows (of about equal
+        nonzeros) window by window, after writing its share of the values. The result does
+        not depend on the order of :meth:`add` calls nor on ``workers``."""
+        m, n = self.shape
+        order = sorted(range(len(self.blocks)),
+                       key=lambda b: (self.blocks[b].tile.cam_lo, self.blocks[b].tile.pos_lo))
+        results = [self.blocks[b] for b in order]
+        segments = [self.segments[b] for b in order]
+        cursor = np.cumsum(self.counts, out=self.counts)
+        nnz = int(cursor[-1])
+        index = np.int32 if max(m, n, nnz) < 2**31 - 1 else np.int64
+        indptr = cursor.astype(index)
+        cursor = cursor[:-1]  # row i's next slot, from indptr[i] on
+        indices = np.empty(nnz, dtype=index)
+        values = np.empty(nnz, dtype=np.float32)
+        binary = all(r.data is None for r in results)
+        if not binary:
+            values[:] = 1  # the binary blocks among them keep these
+        empty = np.zeros(0, np.float32)
+        workers = max(1, min(workers, nnz // ASSEMBLY_NONZEROS))
+        windows = max(1, min(-(-nnz // (WINDOW_NONZEROS * workers)),
+                             MAX_CALLS // max(len(results), 1)))
+
+        def fill(row_lo: int, row_hi: int) -> None:
+            if binary:  # first touch of this thread's share of the values, here
+                values[indptr[row_lo]:indptr[row_hi]] = 1
+            pointers = []
+            for r, segment in zip(results, segments, strict=True):
+                pointer = np.empty(segment.size - 1, np.int64)
+                _seek(r.rows, segment, row_lo, pointer)
+                pointers.append(pointer)
+            ends = np.searchsorted(indptr, np.linspace(indptr[row_lo], indptr[row_hi],
+                                                       windows + 1)[1:-1])
+            for window_hi in [*np.clip(ends, row_lo, row_hi).tolist(), row_hi]:
+                for r, segment, pointer in zip(results, segments, pointers, strict=True):
+                    _scatter_window(r.rows, r.cols, empty if r.data is None else r.data,
+                                    segment, pointer, cursor, indices, values, window_hi)
+
+        if workers == 1:
+            fill(0, m)
+        else:
+            edges = np.searchsorted(indptr, np.linspace(0, nnz, workers + 1)[1:-1])
+            edges = [0, *edges.tolist(), m]
+            with ThreadPoolExecutor(max_workers=workers) as pool:
+                list(pool.map(fill, edges[:-1], edges[1:]))
+        matrix = sp.csr_matrix((values, indices, indptr), shape=self.shape)
+        matrix.has_sorted_indices = True
+        return matrix
+
+
+def assemble(results: Iterable[Any], shape: tuple[int, int], workers: int = 1) -> sp.csr_matrix:
+    """The canonical CSR of the tiles' blocks (:class:`~.tiles.TileResult`: ``tile``,
+    ``rows``, ``cols``, ``data``), as :meth:`Assembly.csr` fills it."""
+    assembly = Assembly(shape)
+    for result in results:
+        assembly.add(result)
+    return assembly.csr(workers)

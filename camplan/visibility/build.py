@@ -7,10 +7,11 @@ consults :mod:`camplan.interrupt`, so Ctrl-C stops it within about one tile's ti
 
 from __future__ import annotations
 
+import itertools
 import os
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +22,7 @@ from camplan.cameras import CandidateTable
 from camplan.environment import Environment
 from camplan.progress import progress_bar
 from camplan.targets import TargetSamples
-from camplan.visibility.assembly import assemble
+from camplan.visibility.assembly import Assembly
 from camplan.visibility.backends import DEFAULT_TOLERANCE, backend_name
 from camplan.visibility.matrix import BuildStats, VisibilityMatrix
 from camplan.visibility.shards import ShardedMatrix, write_manifest, write_tile
@@ -97,19 +98,19 @@ def _serial(run: Callable[[Tile], TileResult], tiles: list[Tile]) -> Iterator[Ti
 
 def _threaded(run: Callable[[Tile], TileResult], tiles: list[Tile],
               workers: int) -> Iterator[TileResult]:
-    """Tiles on ``workers`` threads, at most 2 × workers in flight, results in tile order."""
+    """Tiles on ``workers`` threads, at most 2 × workers in flight, results as they complete
+    (the assembly does not depend on their order). A finished tile's successor is submitted
+    before its result is handed on, so no thread waits for a slower tile ahead of it."""
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="camplan-tile") as pool:
-        pending = []
         queue = iter(tiles)
+        pending = {pool.submit(run, tile) for tile in itertools.islice(queue, 2 * workers)}
         try:
-            for tile in queue:
-                pending.append(pool.submit(run, tile))
-                if len(pending) >= 2 * workers:
-                    interrupt.check()
-                    yield pending.pop(0).result()
             while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 interrupt.check()
-                yield pending.pop(0).result()
+                pending |= {pool.submit(run, tile) for tile in itertools.islice(queue, len(done))}
+                for future in done:
+                    yield future.result()
         finally:
             for future in pending:
                 future.cancel()
@@ -191,7 +192,7 @@ def visibility_matrix(
         results, stats.workers, tiles_here = _serial(run, tiles), 1, True
     else:
         results, stats.workers = _threaded(run, tiles, workers), workers
-    blocks: list[TileResult] = []
+    assembly = Assembly((m, n))  # counts each block as it arrives, while tiles still run
     nnz: dict[Tile, int] = {}
     with progress_bar(len(tiles), "visibility", progress) as advance:
         for result in results:
@@ -205,7 +206,7 @@ def visibility_matrix(
             stats.kernel_cpu_seconds += result.kernel_cpu_seconds
             stats.tile_cpu_seconds += result.tile_cpu_seconds
             if result.rows is not None:
-                blocks.append(result)
+                assembly.add(result)
             nnz[result.tile] = result.nnz
             stats.chunks += 1
             advance(1)
@@ -215,7 +216,7 @@ def visibility_matrix(
         return write_manifest(directory, candidates, targets, values, tiles,
                               [nnz[tile] for tile in tiles], stats)
     assembly_started = time.perf_counter()
-    matrix = assemble(blocks, (m, n), workers if client is None else default_workers())
+    matrix = assembly.csr(workers if client is None else default_workers())
     stats.assembly_seconds = time.perf_counter() - assembly_started
     stats.visible = int(matrix.nnz)
     stats.seconds = time.perf_counter() - started

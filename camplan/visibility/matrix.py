@@ -26,8 +26,8 @@ class BuildStats:
     ``kernel_cpu_seconds`` is the CPU time of the fused cheap-test kernel, ``tile_cpu_seconds``
     that of the tiles' whole work (kernel, occlusion and the rest), and ``caller_cpu_seconds``
     the calling thread's CPU time outside the tiles (preparation, planning, assembly): the
-    part no worker can share. ``assembly_seconds`` is the wall time of the final CSR
-    assembly (0 with shards)."""
+    part no worker can share. ``assembly_seconds`` is the wall time of the final CSR fill
+    after the last tile (0 with shards; each block's rows are counted as it arrives)."""
 
     backend: str
     pairs: int = 0

@@ -116,6 +116,6 @@ class ShardedMatrix:
     def to_visibility(self) -> VisibilityMatrix:
         """The in-memory :class:`VisibilityMatrix` (the same CSR an in-memory build returns)."""
         axes = self.axes()
-        matrix = assemble(list(self.blocks()), self.shape)
+        matrix = assemble(self.blocks(), self.shape)
         return VisibilityMatrix(matrix, axes.candidates, axes.targets, self.stats)
 
