@@ -293,7 +293,12 @@ def test_a_context_sends_repeated_target_fields_once_and_irregular_ones_whole():
             for name in ("position", "theta", "beta_start", "position_index"):
                 a, b = getattr(copy.targets, name), getattr(targets, name)
                 assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+            for name in ("theta_cos", "theta_sin", "view_start"):  # sent or recomputed
+                a, b = getattr(copy, name), getattr(context, name)
+                assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
             assert copy.offsets.tobytes() == context.offsets.tobytes()
+        # the per-sample cosines travel as one position's pattern where every position repeats it
+        assert len(context.__getstate__()["per_sample"]) == (3 if targets is not irregular else 0)
     m = len(regular)
     assert sizes[1] > sizes[0] + 0.9 * 16 * m  # theta and beta_start (float64) sent whole
     assert sizes[2] > sizes[0] + 24 * m  # the positions sent whole

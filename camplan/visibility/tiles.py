@@ -120,18 +120,23 @@ class BuildContext:
         self._wire: dict | None = None  # what __getstate__ sends, once computed
         self._derive()
 
-    def _derive(self) -> None:
+    def _derive(self, sent: dict | None = None) -> None:
         """The arrays the kernel reads that follow from the cameras and targets: computed
-        here, not sent (see :meth:`__getstate__`)."""
-        cameras, targets = self.cameras, self.targets
+        here, or, for the per-sample ones, unpacked from what the client ``sent`` (see
+        :meth:`__getstate__`)."""
+        cameras, targets, sent = self.cameras, self.targets, sent or {}
         self.half_w = np.asarray(cameras.width, dtype=float) / 2
         self.half_h = np.asarray(cameras.height, dtype=float) / 2
         self.fx, self.fy = (np.asarray(a, dtype=float) for a in (cameras.fx, cameras.fy))
         self.d_min, self.d_max = (np.asarray(a, dtype=float) for a in (cameras.d_min,
                                                                        cameras.d_max))
         # The reference's own per-sample expressions, evaluated by numpy once.
-        self.theta_cos, self.theta_sin = np.cos(targets.theta), np.sin(targets.theta)
-        self.view_start = targets.theta - targets.angle_of_view / 2
+        computed = {"theta_cos": lambda: np.cos(targets.theta),
+                    "theta_sin": lambda: np.sin(targets.theta),
+                    "view_start": lambda: targets.theta - targets.angle_of_view / 2}
+        for name in _PER_SAMPLE:
+            setattr(self, name, _unpack(sent[name], len(self.centres)) if name in sent
+                    else computed[name]())
         self.cos_limit = float(np.cos(targets.angle_of_view / 2) - 1e-12)
         self.box_lo, self.box_hi = position_boxes(self.centres)
 
@@ -153,18 +158,25 @@ class BuildContext:
         fields = {k: v for k, v in vars(targets).items()
                   if k not in ("weight", "region", "position_index")}
         # samples sit at their position's centre (then the centres say it all) …
-        at_centre = self.centres[targets.position_index]
-        fields["position"] = None if _bits_equal(targets.position, at_centre) else \
-            targets.position
+        if period:  # compared through a broadcast view: no (M, 3) gather
+            same = _bits_equal(targets.position.reshape(-1, period, 3), np.broadcast_to(
+                self.centres[:, None, :], (len(self.centres), period, 3)))
+        else:
+            same = _bits_equal(targets.position, self.centres[targets.position_index])
+        fields["position"] = None if same else targets.position
         for name in ("theta", "beta_start"):  # … and repeat one pattern of orientations
             fields[name] = _pack(fields[name], period)
         state["targets"] = fields
+        # the per-sample derived arrays travel as this process's own pattern when it repeats
+        # bit for bit (unpacking it is cheaper than the cosines), else are recomputed there
+        packed = {name: _pack(getattr(self, name), period) for name in _PER_SAMPLE}
+        state["per_sample"] = {k: v for k, v in packed.items() if v[0] == "tile"}
         self._wire = state
         return state
 
     def __setstate__(self, state: dict) -> None:
         fields = dict(state["targets"])
-        self.__dict__.update(state)
+        self.__dict__.update({k: v for k, v in state.items() if k != "per_sample"})
         self._wire = state
         self.offsets = _unpack(state["offsets"])
         n_positions = self.offsets.size - 1
@@ -173,12 +185,12 @@ class BuildContext:
         m = index.size
         for name in ("theta", "beta_start"):
             fields[name] = _unpack(fields[name], n_positions)
-        if fields["position"] is None:
-            fields["position"] = self.centres[index]
+        if fields["position"] is None:  # each centre once per sample (a copy, not a gather)
+            fields["position"] = np.repeat(self.centres, np.diff(self.offsets), axis=0)
         self.targets = TargetSamples(**fields, position_index=index,
                                      weight=np.broadcast_to(np.nan, m),
                                      region=np.broadcast_to(np.int64(-1), m))
-        self._derive()
+        self._derive(state.get("per_sample"))
 
     def occlusion(self) -> OcclusionBackend:
         """This process's backend for the context's mesh (built once, then cached)."""
@@ -188,15 +200,24 @@ class BuildContext:
             return _BACKEND_CACHE[self.key]
 
 
-_DERIVED = ("half_w", "half_h", "fx", "fy", "d_min", "d_max", "theta_cos", "theta_sin",
-            "view_start", "cos_limit", "box_lo", "box_hi")
+#: The derived arrays of one entry per target sample (see :meth:`BuildContext._derive`).
+_PER_SAMPLE = ("theta_cos", "theta_sin", "view_start")
+_DERIVED = ("half_w", "half_h", "fx", "fy", "d_min", "d_max", *_PER_SAMPLE, "cos_limit",
+            "box_lo", "box_hi")
 _BACKEND_CACHE: dict[str, OcclusionBackend] = {}
 _CACHE_LOCK = threading.Lock()
 
 
 def _bits_equal(a: np.ndarray, b: np.ndarray) -> bool:
-    """Same shape, dtype and bytes (NaN equal to NaN, −0.0 not equal to 0.0)."""
-    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    """Same shape, dtype and bytes (NaN equal to NaN, −0.0 not equal to 0.0); either may be
+    a strided or broadcast view (compared as unsigned integers of the item's size, without
+    copying)."""
+    if a.shape != b.shape or a.dtype != b.dtype:
+        return False
+    if a.dtype.itemsize not in (1, 2, 4, 8):
+        return np.ascontiguousarray(a).tobytes() == np.ascontiguousarray(b).tobytes()
+    unsigned = np.dtype(f"u{a.dtype.itemsize}")
+    return bool(np.array_equal(a.view(unsigned), b.view(unsigned)))
 
 
 def _pack(values: np.ndarray, period: int) -> tuple:
@@ -204,8 +225,8 @@ def _pack(values: np.ndarray, period: int) -> tuple:
     bit for bit; else ``("raw", values)``. ``("steps", step, size)`` (made by the caller) is
     ``arange(size) * step``."""
     if period > 0 and values.size % period == 0 and values.size:
-        rows = np.ascontiguousarray(values).view(np.uint8).reshape(values.size // period, -1)
-        if (rows == rows[0]).all():
+        rows = values.reshape(values.size // period, period)
+        if _bits_equal(rows, np.broadcast_to(rows[0], rows.shape)):
             return ("tile", values[:period].copy())
     return ("raw", values)
 
