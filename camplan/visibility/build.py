@@ -164,7 +164,11 @@ def visibility_matrix(
                            tolerance, values)
     n, m = len(candidates), len(targets)
     workers = default_workers() if workers is None else max(1, int(workers))
+    shared = None
     if client is not None:
+        from camplan.visibility.cluster import broadcast, run_on_client
+
+        shared = broadcast(client, context)  # travels while the tiles are planned
         workers = max(1, len(client.scheduler_info().get("workers", {})))
     tiles, estimate = _plan(context, n, m, workers, client is not None, tile_pairs,
                             chunk_size)
@@ -182,11 +186,10 @@ def visibility_matrix(
             return run_tile(context, tile)
     tiles_here = False
     if client is not None:
-        from camplan.visibility.cluster import run_on_client
         # largest estimated work first (longest-processing-time order): the last tasks to
         # start are the smallest, so the workers finish close together
         order = np.argsort(-estimate, kind="stable")
-        results = run_on_client(client, context, tiles, directory, order)
+        results = run_on_client(client, context, tiles, directory, order, shared)
         stats.workers = workers
     elif workers == 1 or len(tiles) < 2:
         results, stats.workers, tiles_here = _serial(run, tiles), 1, True

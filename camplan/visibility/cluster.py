@@ -10,6 +10,7 @@ context's hash) and returns sparse blocks, or writes them as shards.
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -68,18 +69,32 @@ def _remote_tile(tile: Tile, index: int, context: BuildContext,
     return write_tile(context, Path(directory), index, tile)
 
 
+def broadcast(client: Any, context: BuildContext) -> Future:
+    """Start scattering ``context`` to every worker of ``client``'s cluster (once per
+    worker) on a background thread, so the caller can plan the tiles meanwhile; the
+    returned future gives the Dask future of the scattered context."""
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="camplan-broadcast")
+    try:
+        return pool.submit(client.scatter, context, broadcast=True, hash=False)
+    finally:
+        pool.shutdown(wait=False)  # the thread ends with the scatter
+
+
 def run_on_client(client: Any, context: BuildContext, tiles: list[Tile],
                   directory: Path | None = None,
-                  order: Sequence[int] | None = None) -> Iterator[TileResult]:
+                  order: Sequence[int] | None = None,
+                  shared: Future | None = None) -> Iterator[TileResult]:
     """Tiles as tasks on ``client``'s cluster, submitted in ``order`` (indices into
     ``tiles``; Dask starts tasks of one submission first come, first served), results as
-    they complete (any order: the assembly does not depend on it). Shard files are numbered
-    by the tile's index in ``tiles``. A stop request cancels the tasks not yet done."""
+    they complete (any order: the assembly does not depend on it). ``shared``: the
+    context's :func:`broadcast`, if already started. Shard files are numbered by the tile's
+    index in ``tiles``. A stop request cancels the tasks not yet done."""
     from dask.distributed import as_completed
 
+    shared = (broadcast(client, context) if shared is None else shared).result()
     if not tiles:
+        client.cancel(shared)
         return
-    shared = client.scatter(context, broadcast=True, hash=False)
     order = list(range(len(tiles))) if order is None else [int(i) for i in order]
     futures = client.map(_remote_tile, [tiles[i] for i in order], order, context=shared,
                          directory=None if directory is None else str(directory), pure=False)
