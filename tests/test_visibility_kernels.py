@@ -77,9 +77,11 @@ def test_tiles_by_estimated_work_cover_every_pair_once_and_close_at_the_target()
         assert len(tiles) >= work.sum() / (per_tile + work.max())  # none far above it
 
 
-def test_work_estimate_skips_positions_beyond_the_depth_of_field():
+def test_work_estimate_skips_positions_beyond_the_depth_of_field(monkeypatch):
     """On a district, most position groups lie beyond a candidate's d_max: the estimate is far
-    below candidates × samples yet never below the samples the candidate sees."""
+    below candidates × samples yet never below the samples the candidate sees; split over
+    threads it is the same, bit for bit."""
+    from camplan.visibility import tiles
     from camplan.visibility.tiles import BuildContext, estimate_work
 
     city = _city(3)
@@ -90,6 +92,9 @@ def test_work_estimate_skips_positions_beyond_the_depth_of_field():
     assert work.sum() < 0.8 * len(city.candidates) * len(city.targets)
     seen = city.visibility(backend="embree", progress=False, workers=1).matrix.getnnz(axis=0)
     assert (work.sum(axis=1) >= seen).all()
+    monkeypatch.setattr(tiles, "ESTIMATE_CANDIDATES", 1)
+    split, same_spans = estimate_work(context, workers=3)
+    assert same_spans == spans and split.tobytes() == work.tobytes()
 
 
 def _city(blocks: int):

@@ -13,6 +13,7 @@ import hashlib
 import itertools
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +43,8 @@ MAX_TILES = 100_000
 SPAN_SAMPLES = 1 << 20
 #: About how many groups of consecutive positions the work estimate judges per candidate.
 WORK_GROUPS = 256
+#: Fewest candidates per thread of the work estimate.
+ESTIMATE_CANDIDATES = 4096
 
 
 @dataclass(frozen=True)
@@ -272,11 +275,13 @@ def plan_tiles(n_candidates: int, offsets: np.ndarray, tile_pairs: int = DEFAULT
             for c in range(0, n_candidates, block) for p0, p1 in spans]
 
 
-def estimate_work(context: BuildContext) -> tuple[np.ndarray, list[tuple[int, int]]]:
+def estimate_work(context: BuildContext,
+                  workers: int = 1) -> tuple[np.ndarray, list[tuple[int, int]]]:
     """(work (N, S), spans): each candidate's estimated cheap-test work (target samples
     tested, see :func:`~.kernels.candidate_work`) over each position span of at most
     :data:`SPAN_SAMPLES` samples, from about :data:`WORK_GROUPS` groups of positions; the
-    positions of a group beyond a candidate's depth of field are what the kernel skips."""
+    positions of a group beyond a candidate's depth of field are what the kernel skips.
+    ``workers`` > 1: the candidates are split over as many threads (the same numbers)."""
     offsets, centres = context.offsets, context.centres
     spans = _spans(offsets, SPAN_SAMPLES)
     size = max(BOX, -(-len(centres) // WORK_GROUPS))
@@ -284,11 +289,20 @@ def estimate_work(context: BuildContext) -> tuple[np.ndarray, list[tuple[int, in
     per_position = np.diff(offsets).astype(float)
     span_of = np.searchsorted([p0 for p0, _ in spans], starts, side="right") - 1
     overhead = np.array([(p1 - p0) / BOX + 1.0 for p0, p1 in spans])
-    work = candidate_work(context.cameras.position, context.d_max,
-                          np.minimum.reduceat(centres, starts, axis=0),
-                          np.maximum.reduceat(centres, starts, axis=0),
-                          np.add.reduceat(per_position, starts), span_of, overhead)
-    return work, spans
+    groups = (np.minimum.reduceat(centres, starts, axis=0),
+              np.maximum.reduceat(centres, starts, axis=0),
+              np.add.reduceat(per_position, starts), span_of, overhead)
+    position, d_max = context.cameras.position, context.d_max
+
+    def rows(lo: int, hi: int) -> np.ndarray:
+        return candidate_work(position[lo:hi], d_max[lo:hi], *groups)
+
+    workers = max(1, min(workers, len(position) // ESTIMATE_CANDIDATES))
+    if workers == 1:
+        return rows(0, len(position)), spans
+    edges = np.linspace(0, len(position), workers + 1).astype(np.int64).tolist()
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="camplan-plan") as pool:
+        return np.concatenate(list(pool.map(rows, edges[:-1], edges[1:]))), spans
 
 
 def plan_by_work(work: np.ndarray, spans: list[tuple[int, int]], per_tile: float) -> list[Tile]:
