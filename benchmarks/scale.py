@@ -1,21 +1,24 @@
 """Scale benchmark: 1 thread vs 2 threads vs 2 Dask workers on the city generator at four sizes.
 
 For ``environments/make_city.py`` districts of 3 × 3, 6 × 6, 10 × 10 and 20 × 20 blocks, the
-visibility matrix is built in a fresh Python process per mode: one thread, two threads, a
-2-worker Dask ``LocalCluster`` (worker processes, one thread each) returning sparse blocks, and
-the same cluster writing shards (each worker holds one tile's block at a time). Reported per
-run: wall seconds, pairs per second, peak resident memory of the process (threads) or of each worker
-(Dask; Python, numba and Embree included), bytes moved (the context broadcast to each worker
-plus the blocks returned), and whether the matrix equals the 1-thread one bit for bit. The
-load average before each run is recorded: the machine is shared.
+visibility matrix is built in a fresh Python process per run, three runs per mode (the modes
+taking turns): one thread, two threads, a 2-worker Dask ``LocalCluster`` (worker processes,
+one thread each) returning sparse blocks, and the same cluster writing shards (each worker
+holds one tile's block at a time). Reported per mode, from its best run (minimum wall
+seconds): wall seconds, pairs per second, peak resident memory of the process (threads) or of
+each worker (Dask; Python, numba and Embree included), bytes moved (the context broadcast to
+each worker plus the blocks returned), and whether the matrix equals the 1-thread one bit for
+bit; beside them every run's wall seconds and the load average before it: the machine is
+shared.
 
 The single-thread build's CPU seconds per phase (BuildStats: the fused kernel, the occlusion
 queries, the rest of the tiles, the calling thread) give the serial fraction; the Dask build's
 tasks, mean task CPU seconds, broadcast and assembly are broken down. The measured cost per
 pair, task size, broadcast bandwidth and assembly cost are then extrapolated, with the formula
-shown, to 10^5 candidates × 10^7 targets on 100 workers. Lazy greedy, plain greedy,
-stochastic greedy and randgreedi solve the 10 × 10 district; and a dense room10 whose matrix
-exceeds each worker's memory limit is built through shards and solved. Writes ``results/scale.md``.
+shown, to 10^5 candidates × 10^7 targets on 100 workers. Lazy greedy, stochastic greedy and
+randgreedi solve the 20 × 20 district and dense room10; and a dense room10 whose matrix
+exceeds each worker's memory limit is built through shards and solved. The tables and prose
+are written by ``_scale_report.py``, to ``results/scale.md``.
 
     python benchmarks/scale.py            # four sizes (a few minutes on an idle machine)
     python benchmarks/scale.py --quick    # sizes 1 and 2 only
@@ -27,7 +30,6 @@ import argparse
 import hashlib
 import importlib.util
 import json
-import math
 import os
 import pickle
 import resource
@@ -38,6 +40,14 @@ import time
 from pathlib import Path
 
 from _report import ENVIRONMENTS, markdown_table, write_result
+from _scale_report import (
+    SOLVER_TEXT,
+    big_table,
+    dask_table,
+    extrapolation,
+    phase_table,
+    solver_table,
+)
 
 #: Per-worker memory limit of the out-of-core run.
 BIG_LIMIT = "500MB"
@@ -46,6 +56,8 @@ BIG_TILE_PAIRS = 1 << 21
 #: the district the solvers run on: the largest (plain greedy, which picks what lazy greedy
 #: picks, is left to benchmarks/scale_solvers.py: it takes minutes beyond 10 × 10)
 SOLVER_BLOCKS = 20
+#: Fresh-process runs of each timed mode; the tables report the best (minimum wall) one.
+RUNS = 3
 MODES = {"threads-1": "1 thread", "threads-2": "2 threads", "dask-2": "2 Dask workers",
          "dask-2-shards": "2 Dask workers, shards"}
 
@@ -260,191 +272,37 @@ def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def measure(study_path: Path, mode: str, solve: bool = False) -> dict:
+def _run(args: list[str]) -> dict:
+    """``scale.py ARGS`` in a fresh process: its last line of output, parsed, with the
+    1-minute load average before it started (``load``)."""
     load = os.getloadavg()[0]
-    completed = subprocess.run([sys.executable, __file__, "--one", str(study_path), mode,
-                                *(["--solve"] if solve else [])],
-                               capture_output=True, text=True, check=True)
+    completed = subprocess.run([sys.executable, __file__, *args], capture_output=True,
+                               text=True, check=True)
     result = json.loads(completed.stdout.strip().splitlines()[-1])
     result["load"] = load
     return result
 
 
-def _amdahl(serial: float, workers: int = 2) -> float:
-    return 1 / (serial + (1 - serial) / workers)
-
-
-def phase_table(one: dict) -> str:
-    """Single-thread CPU seconds per phase of the largest build and the serial share."""
-    p = one["phases"]
-    other = p["tiles"] - p["kernel"] - p["occlusion"]
-    total = p["tiles"] + p["caller"]
-    rows = [["fused cheap-test kernel (numba, nogil)", f"{p['kernel']:.3f}",
-             f"{p['kernel'] / total:.1%}", "yes"],
-            ["segment shortening (numba, nogil) and Embree queries (GIL released)",
-             f"{p['occlusion']:.3f}", f"{p['occlusion'] / total:.1%}", "yes"],
-            ["rest of the tiles: undecided pairs, visible pairs, Python glue",
-             f"{other:.3f}", f"{other / total:.1%}", "partly (holds the GIL between calls)"],
-            ["calling thread: context, work estimate and plan, CSR assembly, loop",
-             f"{p['caller']:.3f}", f"{p['caller'] / total:.1%}",
-             "assembly's fill on threads; the rest no"],
-            ["total", f"{total:.3f}", "100%", ""]]
-    strict, bound = p["caller"] / total, (p["caller"] + other) / total
-    return (markdown_table(["phase (1 thread)", "CPU s", "share", "runs in parallel"], rows)
-            + f"\n\nSerial fraction s between {strict:.1%} (the calling thread only) and "
-            f"{bound:.1%} (all of the tiles' Python glue counted serial): Amdahl's 2-thread "
-            f"speed-up 1/(s + (1 − s)/2) between {_amdahl(bound):.2f}× and "
-            f"{_amdahl(strict):.2f}×. Load average before the run: {one['load']:.1f}.")
-
-
-def dask_table(threads: dict, dask: dict) -> str:
-    """Where the Dask build's time goes at the largest size."""
-    p = dask["phases"]
-    tasks = max(dask["tiles"], 1)
-    rows = [["tasks", dask["tiles"]],
-            ["mean task CPU s (tile work on the worker)", f"{p['tiles'] / tasks:.3f}"],
-            ["task CPU s, all tasks", f"{p['tiles']:.3f}"],
-            ["worker process CPU s during the build (both workers)", f"{dask['worker_cpu']:.3f}"],
-            ["context broadcast to both workers, timed apart (s)",
-             f"{dask['broadcast_seconds']:.3f}"],
-            ["context bytes", f"{dask['context_bytes'] / 1e6:.1f} MB"],
-            ["CSR assembly in the client (s)", f"{dask['assembly_seconds']:.3f}"],
-            ["wall s: 2 Dask workers / 2 threads", f"{dask['seconds']:.2f} / "
-             f"{threads['seconds']:.2f}"],
-            ["load average before: Dask / threads", f"{dask['load']:.1f} / {threads['load']:.1f}"]]
-    return markdown_table(["quantity", "value"], rows)
-
-
-def extrapolation(largest: dict, dask: dict) -> str:
-    """The formula and its numbers for 10^5 candidates × 10^7 targets on 100 workers."""
-    n, m, workers = 1e5, 1e7, 100
-    pairs = n * m
-    per_pair = largest["cpu"] / largest["pairs"]
-    task_seconds = dask["phases"]["tiles"] / max(dask["tiles"], 1)
-    tasks = min(1e5, max(workers, pairs * per_pair / task_seconds))
-    density = largest["nnz"] / largest["pairs"]
-    nonzeros = density * pairs
-    compute = pairs * per_pair / workers
-    scheduling = tasks * 1e-3  # Dask's documented ~1 ms of scheduler time per task
-    # Dask's scatter(broadcast=True): client → scheduler → one worker, then replicate() in
-    # rounds where each holder serves up to 2 more (branching factor 2): 1, 3, 9, … holders.
-    # With 2 workers that is 3 link transfers; with W, 2 + 2·⌈log₃ W⌉ of them.
-    bandwidth = 3 * dask["context_bytes"] / dask["broadcast_seconds"]  # one link, B/s
-    per_target = dask["context_bytes"] / dask["targets"]  # mesh and candidates included
-    context_bytes = m * per_target
-    hops = 2 + 2 * math.ceil(math.log(workers) / math.log(3))
-    broadcast = hops * context_bytes / bandwidth
-    returned = nonzeros * 4  # int32 rows; columns travel as one count per candidate
-    back = returned / bandwidth
-    assembly = dask["assembly_seconds"] / dask["nnz"] * nonzeros
-    extra = max(dask["seconds"] - dask["broadcast_seconds"] - dask["assembly_seconds"]
-                - dask["phases"]["tiles"] / 2, 0.0) / max(dask["tiles"], 1)
-    core = max(compute, scheduling) + tasks / workers * extra
-    rows = [["pairs N·M", f"{pairs:.3g}"],
-            ["c: CPU s per pair (1 thread, largest city)", f"{per_pair:.3g}"],
-            ["t: mean task CPU s (2 Dask workers, largest city)", f"{task_seconds:.3g}"],
-            ["tasks = min(10^5, max(W, N·M·c / t))", f"{tasks:.3g}"],
-            ["compute N·M·c / W (s)", f"{compute:.4g}"],
-            ["scheduler: tasks × 1 ms (s)", f"{scheduling:.4g}"],
-            ["e: measured extra time per task here (wall − broadcast − assembly − task CPU/2) "
-             "/ tasks (s)", f"{extra:.3g}"],
-            ["b: one link's effective bandwidth = 3 × context bytes / measured 2-worker "
-             "broadcast (MB/s)",
-             f"{bandwidth / 1e6:.0f}"],
-            [f"context per worker B = M × {per_target:.0f} B (measured per target, mesh and "
-             "candidates included)", f"{context_bytes / 1e9:.3g} GB"],
-            [f"broadcast (2 + 2·⌈log₃ W⌉)·B / b = {hops}·B / b (s)", f"{broadcast:.4g}"],
-            ["nonzeros at the measured density", f"{nonzeros:.3g}"],
-            ["blocks returned (4 B per nonzero) / b (s)", f"{returned / 1e9:.3g} GB / "
-             f"{back:.4g}"],
-            ["CSR assembly in the client at the measured s per nonzero (s)", f"{assembly:.4g}"],
-            ["estimated wall ≈ broadcast + max(compute, scheduler) + tasks/W·e (s), shards",
-             f"{broadcast + core:.4g}"],
-            ["… + blocks returned + assembly (s), in-memory CSR",
-             f"{broadcast + core + back + assembly:.4g}"]]
-    return markdown_table(["quantity", "value"], rows)
-
-
-def _solver_table(runs: dict) -> str:
-    """The sweep of :func:`_solvers` as a table: means over the seeds, the worst ratio, and
-    the (1 − ε)·n candidates that s = (n/m)·ln(1/ε) draws over m steps reach on average."""
-    n, lazy = runs["n"], runs["lazy greedy"][0]
-    rows, close = [], []
-    for label, values in runs.items():
-        if not isinstance(values, list):
-            continue
-        ratios = [v["objective"] / lazy["objective"] for v in values]
-        evaluations = sum(v["evaluations"] for v in values) / len(values)
-        known = [v["distinct"] for v in values if v["distinct"] is not None]
-        distinct = sum(known) / len(known) if known else None
-        epsilon = float(label.split("= ")[1]) if label.startswith("stochastic") else None
-        predicted = f"{(1 - epsilon) * n:,.0f}" if epsilon is not None else "—"
-        most = (f"{lazy['evaluations'] / distinct:.2f}" if epsilon is not None else "—")
-        rows.append([label, len(values), f"{sum(ratios) / len(ratios):.4f}",
-                     f"{min(ratios):.4f}", f"{evaluations:,.0f}",
-                     "—" if distinct is None else f"{distinct:,.0f}",
-                     predicted, f"{lazy['evaluations'] / evaluations:.2f}", most,
-                     f"{sum(v['seconds'] for v in values) / len(values):.3f}"])
-        if epsilon is not None and min(ratios) >= 0.99:
-            close.append((evaluations, label))
-    table = markdown_table(["solver", "seeds", "objective ÷ lazy greedy (mean)", "(worst)",
-                            "gain evaluations (mean)", "distinct candidates evaluated",
-                            "(1 − ε)·n", "lazy's evaluations ÷ these",
-                            "lazy's evaluations ÷ distinct", "seconds (mean)"], rows)
-    text = (f"`{runs['problem']}`. Lazy greedy evaluated {lazy['evaluations']:,} gains, "
-            f"{lazy['evaluations'] / n:.2f} per candidate (n = {n:,}, m = {runs['m']:,}). ")
-    if close:
-        evaluations, label = min(close)
-        text += (f"Fewest evaluations within 1 % of lazy greedy on every seed: *{label}*, "
-                 f"{lazy['evaluations'] / evaluations:.2f}× fewer than lazy greedy.")
-    else:
-        text += "No stochastic run came within 1 % of lazy greedy on every seed."
-    return table + "\n\n" + text
-
-
-SOLVER_TEXT = (
-    "Stochastic greedy here evaluates lazily inside each sample (the same placement as "
-    "evaluating the whole sample, fewer evaluations; `benchmarks/scale_solvers.py` shows both). "
-    "Seeds 0, 1, 2 for the randomised solvers; gain evaluations count single-candidate gains "
-    "alike for every solver (randgreedi: its parts' and its union's greedy runs together). "
-    "Why the evaluations cannot fall far: each of the m steps draws s = ⌈(n/m)·ln(1/ε)⌉ "
-    "candidates, so a candidate escapes all m draws with probability about (1 − s/n)^m ≈ "
-    "e^(−ln(1/ε)) = ε, and about (1 − ε)·n distinct candidates are drawn (fewer where "
-    "location groups take candidates out of the pool as cameras are placed). Every drawn "
-    "candidate is evaluated at least once (its bound starts at +∞), so stochastic greedy "
-    "needs at least as many evaluations as distinct candidates, and lazy greedy's "
-    "evaluations ÷ the distinct candidates is the most it could save (last column). "
-    "Lazy greedy needs its first pass (n) plus its "
-    "re-evaluations: where those are few (cameras that see small neighbourhoods, as in the "
-    "district), 5× fewer evaluations needs an ε at which the objective has fallen well below "
-    "99 % of lazy greedy's; where each addition lowers many gains (dense room10, every camera "
-    "sees much of the room), lazy greedy re-evaluates many candidates per step and the room "
-    "is there.")
-
-
-def _big_text(big: dict) -> str:
-    rows = [["candidates × targets", f"{big['candidates']:,} × {big['targets']:,}"],
-            ["pairs", f"{big['pairs']:.3g}"], ["load avg before", f"{big['load']:.1f}"],
-            ["nonzeros", f"{big['nnz']:.3g}"],
-            ["CSR size in memory (MB)", f"{big['csr_mb']:.0f}"],
-            ["memory limit per worker", big["memory_limit"]],
-            ["build through shards, 2 workers (s)", f"{big['seconds']:.1f}"],
-            ["pairs/s", f"{big['pairs'] / big['seconds']:.3g}"],
-            ["worker peak MB (build)", " / ".join(f"{p:.0f}" for p in big["worker_peak_mb"])],
-            ["shards / MB on disk", f"{big['shards']} / {big['disk_mb']:.0f}"],
-            ["samples no candidate sees (streamed over the shards)", f"{big['unseen']:,}"],
-            ["client peak MB before / after solving from the shards",
-             f"{big['client_peak_before_solving_mb']:.0f} / {big['client_peak_mb']:.0f}"]]
-    for solver in ("greedy", "stochastic-greedy"):
-        r = big[solver]
-        rows.append([f"{solver}: objective, evaluations, seconds",
-                     f"{r['objective']}, {r['evaluations']}, {r['seconds']:.1f}"])
-    return ("room10 with the dense benchmark's cameras and a finer target grid (FIX, m = 8, "
-            "k = 2), built as shards by a 2-worker cluster whose workers each have the "
-            "memory limit below; the solvers then run in the client out of core, reading the "
-            "shards block by block (the CSR is never assembled; `results/scale_solvers.md` "
-            "measures that path's memory against the target count).\n\n"
-            + markdown_table(["quantity", "value"], rows))
+def measure_size(study_path: Path, solve: bool = False, runs: int = RUNS) -> dict:
+    """Every mode of :data:`MODES` on one district, ``runs`` fresh-process runs each, the
+    modes taking turns (so a spell of load falls on all of them alike); per mode the best
+    run (minimum wall seconds), with every run's wall seconds and load average before it
+    (``walls``, ``loads``). ``solve``: the 1-thread mode's first run also runs the solver
+    sweep (after its timed build)."""
+    done: dict[str, list[dict]] = {mode: [] for mode in MODES}
+    for run in range(runs):
+        for mode in MODES:
+            extra = ["--solve"] if solve and run == 0 and mode == "threads-1" else []
+            done[mode].append(_run(["--one", str(study_path), mode, *extra]))
+            print(mode, f"{done[mode][-1]['seconds']:.2f} s", flush=True)
+    best = {}
+    for mode, results in done.items():
+        best[mode] = dict(min(results, key=lambda r: r["seconds"]))
+        best[mode]["walls"] = [r["seconds"] for r in results]
+        best[mode]["loads"] = [r["load"] for r in results]
+        if "solvers" in results[0]:
+            best[mode]["solvers"] = results[0]["solvers"]
+    return best
 
 
 def _tile_sizes() -> tuple[int, int]:
@@ -458,6 +316,8 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="sizes 1 and 2 only")
     parser.add_argument("--sizes", default="3,6,10,20",
                         help="district sizes in blocks per side (the largest: the goals)")
+    parser.add_argument("--runs", type=int, default=RUNS,
+                        help="fresh-process runs per timed mode (the best is reported)")
     parser.add_argument("--solve", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--one", nargs=2, metavar=("STUDY", "MODE"), help=argparse.SUPPRESS)
     parser.add_argument("--big", type=float, help=argparse.SUPPRESS)
@@ -481,13 +341,14 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as scratch:
         for blocks in sizes:
             path = make_city.write_city(blocks, Path(scratch) / f"city_{blocks}.yaml")
-            results = {mode: measure(path, mode, solve=blocks == solver_blocks and
-                                     mode == "threads-1") for mode in MODES}
+            results = measure_size(path, solve=blocks == solver_blocks, runs=args.runs)
             by_size[blocks] = results
             base = results["threads-1"]
             for mode, r in results.items():
                 rows.append([f"{blocks}×{blocks}", r["candidates"], r["targets"],
-                             f"{r['pairs']:.3g}", MODES[mode], f"{r['load']:.1f}",
+                             f"{r['pairs']:.3g}", MODES[mode],
+                             " / ".join(f"{x:.1f}" for x in r["loads"]),
+                             " / ".join(f"{x:.2f}" for x in r["walls"]),
                              f"{r['seconds']:.2f}", f"{r['pairs'] / r['seconds']:.3g}",
                              f"{base['seconds'] / r['seconds']:.2f}×",
                              " / ".join(f"{p:.0f}" for p in r["peak_mb"]),
@@ -495,19 +356,11 @@ def main() -> None:
                              f"{r['phases']['tiles'] / max(r['tiles'], 1):.3f}",
                              r["digest"] == base["digest"]])
                 print(rows[-1], flush=True)
-        dense_load = os.getloadavg()[0]
-        dense = json.loads(subprocess.run([sys.executable, __file__, "--dense"],
-                                          capture_output=True, text=True, check=True)
-                           .stdout.strip().splitlines()[-1])
+        dense = _run(["--dense"])
         print("dense solvers done", flush=True)
         big = None
         if args.big_spacing > 0:
-            load = os.getloadavg()[0]
-            completed = subprocess.run([sys.executable, __file__, "--big",
-                                        str(args.big_spacing)], capture_output=True, text=True,
-                                       check=True)
-            big = json.loads(completed.stdout.strip().splitlines()[-1])
-            big["load"] = load
+            big = _run(["--big", str(args.big_spacing)])
             print(big, flush=True)
     largest = by_size[sizes[-1]]
     threads, dask = largest["threads-2"]["seconds"], largest["dask-2"]["seconds"]
@@ -515,7 +368,10 @@ def main() -> None:
     tile_work, dask_tile_work = _tile_sizes()
     body = "\n\n".join([
         "Districts from `environments/make_city.py` (seed 0). Each run is a fresh process; "
-        "the Dask runs start a 2-worker `LocalCluster` (processes, one thread each), warm the "
+        f"every mode runs {args.runs} times, the modes of a district taking turns, and the "
+        "table shows the best run (minimum wall seconds: its pairs/s, speed-up, memory, bytes, "
+        "tiles and CPU) beside every run's wall seconds and the load average before each. "
+        "The Dask runs start a 2-worker `LocalCluster` (processes, one thread each), warm the "
         "workers' kernels on a two-candidate matrix, then time the build. Peak MB is the "
         "process's peak resident memory (threads) or each worker's, reset before the timed "
         "build (Dask); MB moved is the context broadcast to both workers plus the sparse "
@@ -526,15 +382,18 @@ def main() -> None:
         "the context travels with each per-sample target field once per position where "
         "every position repeats it; *mean tile CPU s* is the tiles' own CPU time over their "
         "number. *Same* "
-        "compares the CSR with the 1-thread build bit for bit. The machine is shared: the "
-        "1-minute load average before each run is in the table, and a loaded machine slows "
-        "the 2-way runs most.",
-        markdown_table(["district", "candidates", "targets", "pairs", "mode", "load avg",
-                        "wall s", "pairs/s", "speed-up vs 1 thread", "peak MB",
+        "compares the best run's CSR with the best 1-thread run's bit for bit. The machine "
+        "is shared: a loaded machine slows the 2-way runs most.",
+        markdown_table(["district", "candidates", "targets", "pairs", "mode",
+                        "load avg before each run", "wall s, each run", "wall s (best)",
+                        "pairs/s", "speed-up vs 1 thread", "peak MB",
                         "MB moved", "tiles", "mean tile CPU s", "same"], rows),
-        f"At the largest size: 2 threads run at {largest['threads-1']['seconds'] / threads:.2f}× "
-        f"the speed of 1 thread; 2 Dask workers {(dask / threads - 1) * 100:+.0f} % wall time "
-        "over 2 threads. Worker peak memory of the sharded path across the sizes: "
+        f"At the largest size (best runs): 2 threads run at "
+        f"{largest['threads-1']['seconds'] / threads:.2f}× the speed of 1 thread; 2 Dask "
+        f"workers {(dask / threads - 1) * 100:+.0f} % wall time over 2 threads (run by run: "
+        + ", ".join(f"{(d / t - 1) * 100:+.0f} %" for d, t in zip(
+            largest["dask-2"]["walls"], largest["threads-2"]["walls"], strict=True))
+        + "). Worker peak memory of the sharded path across the sizes: "
         + ", ".join(f"{p:.0f} MB" for p in shard_peaks) + ".",
         "## Where the single-thread build's time goes (largest district)",
         phase_table(largest["threads-1"]),
@@ -548,13 +407,13 @@ def main() -> None:
         "district and dense room10",
         SOLVER_TEXT,
         f"### {solver_blocks}×{solver_blocks} district, FIX, k = 1, ten cameras per block "
-        f"(load avg {by_size[solver_blocks]['threads-1']['load']:.1f})",
-        _solver_table(by_size[solver_blocks]["threads-1"]["solvers"]),
+        f"(load avg {by_size[solver_blocks]['threads-1']['loads'][0]:.1f})",
+        solver_table(by_size[solver_blocks]["threads-1"]["solvers"]),
         f"### Dense room10, {DENSE_SPACING} m target grid × 16 orientations, k = {DENSE_K}, "
-        f"m = {DENSE_CAMERAS} (load avg {dense_load:.1f})",
-        _solver_table(dense),
+        f"m = {DENSE_CAMERAS} (load avg {dense['load']:.1f})",
+        solver_table(dense),
         *([] if big is None else ["## A matrix larger than the workers' memory limit",
-                                  _big_text(big)]),
+                                  big_table(big)]),
         "## Extrapolation to 10^5 candidates × 10^7 targets on 100 workers",
         extrapolation(largest["threads-1"], largest["dask-2"]),
         "The formula assumes the cost per pair measured here carries over. The kernel skips "

@@ -1,0 +1,190 @@
+"""The tables and prose of ``results/scale.md``, from the measurements ``scale.py`` takes.
+
+Each function turns the dictionaries of ``scale.run_one``, ``run_dense`` or ``run_big`` (one
+fresh process each, the best of three for the timed builds) into Markdown: the serial
+fraction of the 1-thread build, where the Dask build's time goes, the extrapolation to
+10^5 candidates × 10^7 targets on 100 workers, the solver sweeps and the out-of-core run.
+"""
+
+from __future__ import annotations
+
+import math
+
+from _report import markdown_table
+
+
+def _amdahl(serial: float, workers: int = 2) -> float:
+    return 1 / (serial + (1 - serial) / workers)
+
+
+def phase_table(one: dict) -> str:
+    """Single-thread CPU seconds per phase of the largest build and the serial share."""
+    p = one["phases"]
+    other = p["tiles"] - p["kernel"] - p["occlusion"]
+    total = p["tiles"] + p["caller"]
+    rows = [["fused cheap-test kernel (numba, nogil)", f"{p['kernel']:.3f}",
+             f"{p['kernel'] / total:.1%}", "yes"],
+            ["segment shortening (numba, nogil) and Embree queries (GIL released)",
+             f"{p['occlusion']:.3f}", f"{p['occlusion'] / total:.1%}", "yes"],
+            ["rest of the tiles: undecided pairs, visible pairs, Python glue",
+             f"{other:.3f}", f"{other / total:.1%}", "partly (holds the GIL between calls)"],
+            ["calling thread: context, work estimate and plan, CSR assembly, loop",
+             f"{p['caller']:.3f}", f"{p['caller'] / total:.1%}",
+             "assembly's fill on threads; the rest no"],
+            ["total", f"{total:.3f}", "100%", ""]]
+    strict, bound = p["caller"] / total, (p["caller"] + other) / total
+    return (markdown_table(["phase (1 thread)", "CPU s", "share", "runs in parallel"], rows)
+            + f"\n\nSerial fraction s between {strict:.1%} (the calling thread only) and "
+            f"{bound:.1%} (all of the tiles' Python glue counted serial): Amdahl's 2-thread "
+            f"speed-up 1/(s + (1 − s)/2) between {_amdahl(bound):.2f}× and "
+            f"{_amdahl(strict):.2f}×. Load average before the run: {one['load']:.1f}.")
+
+
+def dask_table(threads: dict, dask: dict) -> str:
+    """Where the Dask build's time goes at the largest size."""
+    p = dask["phases"]
+    tasks = max(dask["tiles"], 1)
+    rows = [["tasks", dask["tiles"]],
+            ["mean task CPU s (tile work on the worker)", f"{p['tiles'] / tasks:.3f}"],
+            ["task CPU s, all tasks", f"{p['tiles']:.3f}"],
+            ["worker process CPU s during the build (both workers)", f"{dask['worker_cpu']:.3f}"],
+            ["context broadcast to both workers, timed apart (s)",
+             f"{dask['broadcast_seconds']:.3f}"],
+            ["context bytes", f"{dask['context_bytes'] / 1e6:.1f} MB"],
+            ["CSR assembly in the client (s)", f"{dask['assembly_seconds']:.3f}"],
+            ["wall s: 2 Dask workers / 2 threads", f"{dask['seconds']:.2f} / "
+             f"{threads['seconds']:.2f}"],
+            ["load average before: Dask / threads", f"{dask['load']:.1f} / {threads['load']:.1f}"]]
+    return markdown_table(["quantity", "value"], rows)
+
+
+def extrapolation(largest: dict, dask: dict) -> str:
+    """The formula and its numbers for 10^5 candidates × 10^7 targets on 100 workers."""
+    n, m, workers = 1e5, 1e7, 100
+    pairs = n * m
+    per_pair = largest["cpu"] / largest["pairs"]
+    task_seconds = dask["phases"]["tiles"] / max(dask["tiles"], 1)
+    tasks = min(1e5, max(workers, pairs * per_pair / task_seconds))
+    density = largest["nnz"] / largest["pairs"]
+    nonzeros = density * pairs
+    compute = pairs * per_pair / workers
+    scheduling = tasks * 1e-3  # Dask's documented ~1 ms of scheduler time per task
+    # Dask's scatter(broadcast=True): client → scheduler → one worker, then replicate() in
+    # rounds where each holder serves up to 2 more (branching factor 2): 1, 3, 9, … holders.
+    # With 2 workers that is 3 link transfers; with W, 2 + 2·⌈log₃ W⌉ of them.
+    bandwidth = 3 * dask["context_bytes"] / dask["broadcast_seconds"]  # one link, B/s
+    per_target = dask["context_bytes"] / dask["targets"]  # mesh and candidates included
+    context_bytes = m * per_target
+    hops = 2 + 2 * math.ceil(math.log(workers) / math.log(3))
+    broadcast = hops * context_bytes / bandwidth
+    returned = nonzeros * 4  # int32 rows; columns travel as one count per candidate
+    back = returned / bandwidth
+    assembly = dask["assembly_seconds"] / dask["nnz"] * nonzeros
+    extra = max(dask["seconds"] - dask["broadcast_seconds"] - dask["assembly_seconds"]
+                - dask["phases"]["tiles"] / 2, 0.0) / max(dask["tiles"], 1)
+    core = max(compute, scheduling) + tasks / workers * extra
+    rows = [["pairs N·M", f"{pairs:.3g}"],
+            ["c: CPU s per pair (1 thread, largest city)", f"{per_pair:.3g}"],
+            ["t: mean task CPU s (2 Dask workers, largest city)", f"{task_seconds:.3g}"],
+            ["tasks = min(10^5, max(W, N·M·c / t))", f"{tasks:.3g}"],
+            ["compute N·M·c / W (s)", f"{compute:.4g}"],
+            ["scheduler: tasks × 1 ms (s)", f"{scheduling:.4g}"],
+            ["e: measured extra time per task here (wall − broadcast − assembly − task CPU/2) "
+             "/ tasks (s)", f"{extra:.3g}"],
+            ["b: one link's effective bandwidth = 3 × context bytes / measured 2-worker "
+             "broadcast (MB/s)",
+             f"{bandwidth / 1e6:.0f}"],
+            [f"context per worker B = M × {per_target:.0f} B (measured per target, mesh and "
+             "candidates included)", f"{context_bytes / 1e9:.3g} GB"],
+            [f"broadcast (2 + 2·⌈log₃ W⌉)·B / b = {hops}·B / b (s)", f"{broadcast:.4g}"],
+            ["nonzeros at the measured density", f"{nonzeros:.3g}"],
+            ["blocks returned (4 B per nonzero) / b (s)", f"{returned / 1e9:.3g} GB / "
+             f"{back:.4g}"],
+            ["CSR assembly in the client at the measured s per nonzero (s)", f"{assembly:.4g}"],
+            ["estimated wall ≈ broadcast + max(compute, scheduler) + tasks/W·e (s), shards",
+             f"{broadcast + core:.4g}"],
+            ["… + blocks returned + assembly (s), in-memory CSR",
+             f"{broadcast + core + back + assembly:.4g}"]]
+    return markdown_table(["quantity", "value"], rows)
+
+
+def solver_table(runs: dict) -> str:
+    """The sweep of ``scale._solvers`` as a table: means over the seeds, the worst ratio, and
+    the (1 − ε)·n candidates that s = (n/m)·ln(1/ε) draws over m steps reach on average."""
+    n, lazy = runs["n"], runs["lazy greedy"][0]
+    rows, close = [], []
+    for label, values in runs.items():
+        if not isinstance(values, list):
+            continue
+        ratios = [v["objective"] / lazy["objective"] for v in values]
+        evaluations = sum(v["evaluations"] for v in values) / len(values)
+        known = [v["distinct"] for v in values if v["distinct"] is not None]
+        distinct = sum(known) / len(known) if known else None
+        epsilon = float(label.split("= ")[1]) if label.startswith("stochastic") else None
+        predicted = f"{(1 - epsilon) * n:,.0f}" if epsilon is not None else "—"
+        most = (f"{lazy['evaluations'] / distinct:.2f}" if epsilon is not None else "—")
+        rows.append([label, len(values), f"{sum(ratios) / len(ratios):.4f}",
+                     f"{min(ratios):.4f}", f"{evaluations:,.0f}",
+                     "—" if distinct is None else f"{distinct:,.0f}",
+                     predicted, f"{lazy['evaluations'] / evaluations:.2f}", most,
+                     f"{sum(v['seconds'] for v in values) / len(values):.3f}"])
+        if epsilon is not None and min(ratios) >= 0.99:
+            close.append((evaluations, label))
+    table = markdown_table(["solver", "seeds", "objective ÷ lazy greedy (mean)", "(worst)",
+                            "gain evaluations (mean)", "distinct candidates evaluated",
+                            "(1 − ε)·n", "lazy's evaluations ÷ these",
+                            "lazy's evaluations ÷ distinct", "seconds (mean)"], rows)
+    text = (f"`{runs['problem']}`. Lazy greedy evaluated {lazy['evaluations']:,} gains, "
+            f"{lazy['evaluations'] / n:.2f} per candidate (n = {n:,}, m = {runs['m']:,}). ")
+    if close:
+        evaluations, label = min(close)
+        text += (f"Fewest evaluations within 1 % of lazy greedy on every seed: *{label}*, "
+                 f"{lazy['evaluations'] / evaluations:.2f}× fewer than lazy greedy.")
+    else:
+        text += "No stochastic run came within 1 % of lazy greedy on every seed."
+    return table + "\n\n" + text
+
+
+SOLVER_TEXT = (
+    "Stochastic greedy here evaluates lazily inside each sample (the same placement as "
+    "evaluating the whole sample, fewer evaluations; `benchmarks/scale_solvers.py` shows both). "
+    "Seeds 0, 1, 2 for the randomised solvers; gain evaluations count single-candidate gains "
+    "alike for every solver (randgreedi: its parts' and its union's greedy runs together). "
+    "Why the evaluations cannot fall far: each of the m steps draws s = ⌈(n/m)·ln(1/ε)⌉ "
+    "candidates, so a candidate escapes all m draws with probability about (1 − s/n)^m ≈ "
+    "e^(−ln(1/ε)) = ε, and about (1 − ε)·n distinct candidates are drawn (fewer where "
+    "location groups take candidates out of the pool as cameras are placed). Every drawn "
+    "candidate is evaluated at least once (its bound starts at +∞), so stochastic greedy "
+    "needs at least as many evaluations as distinct candidates, and lazy greedy's "
+    "evaluations ÷ the distinct candidates is the most it could save (last column). "
+    "Lazy greedy needs its first pass (n) plus its "
+    "re-evaluations: where those are few (cameras that see small neighbourhoods, as in the "
+    "district), 5× fewer evaluations needs an ε at which the objective has fallen well below "
+    "99 % of lazy greedy's; where each addition lowers many gains (dense room10, every camera "
+    "sees much of the room), lazy greedy re-evaluates many candidates per step and the room "
+    "is there.")
+
+
+def big_table(big: dict) -> str:
+    rows = [["candidates × targets", f"{big['candidates']:,} × {big['targets']:,}"],
+            ["pairs", f"{big['pairs']:.3g}"], ["load avg before", f"{big['load']:.1f}"],
+            ["nonzeros", f"{big['nnz']:.3g}"],
+            ["CSR size in memory (MB)", f"{big['csr_mb']:.0f}"],
+            ["memory limit per worker", big["memory_limit"]],
+            ["build through shards, 2 workers (s)", f"{big['seconds']:.1f}"],
+            ["pairs/s", f"{big['pairs'] / big['seconds']:.3g}"],
+            ["worker peak MB (build)", " / ".join(f"{p:.0f}" for p in big["worker_peak_mb"])],
+            ["shards / MB on disk", f"{big['shards']} / {big['disk_mb']:.0f}"],
+            ["samples no candidate sees (streamed over the shards)", f"{big['unseen']:,}"],
+            ["client peak MB before / after solving from the shards",
+             f"{big['client_peak_before_solving_mb']:.0f} / {big['client_peak_mb']:.0f}"]]
+    for solver in ("greedy", "stochastic-greedy"):
+        r = big[solver]
+        rows.append([f"{solver}: objective, evaluations, seconds",
+                     f"{r['objective']}, {r['evaluations']}, {r['seconds']:.1f}"])
+    return ("room10 with the dense benchmark's cameras and a finer target grid (FIX, m = 8, "
+            "k = 2), built as shards by a 2-worker cluster whose workers each have the "
+            "memory limit below; the solvers then run in the client out of core, reading the "
+            "shards block by block (the CSR is never assembled; `results/scale_solvers.md` "
+            "measures that path's memory against the target count).\n\n"
+            + markdown_table(["quantity", "value"], rows))
