@@ -25,6 +25,8 @@ def client_from_options(workers: int | None = None, scheduler: str | None = None
     """Yield a Dask client for ``--workers N`` (a LocalCluster of N single-threaded worker
     processes) or ``--scheduler ADDRESS`` (an existing cluster), or None when neither is
     given; close what was opened on exit. ``memory_limit`` (e.g. ``"1GB"``) is per worker.
+    The LocalCluster's workers run without Dask's statistical profiler (its dashboard page
+    stays empty); an existing cluster keeps its own configuration.
 
     Raises ``ValueError`` for both options at once or a worker count below 1."""
     if workers is not None and scheduler is not None:
@@ -41,9 +43,14 @@ def client_from_options(workers: int | None = None, scheduler: str | None = None
         return
     if int(workers) < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
-    with LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
-                      memory_limit=memory_limit or "auto", dashboard_address=":0") as cluster, \
-            Client(cluster) as client:
+    import dask
+
+    # the workers' statistical profiler (a stack sample every 10 ms, for the dashboard's
+    # profile page) costs each worker about 2 % of a core; camplan's tasks are two kernels
+    with dask.config.set({"distributed.worker.profile.enabled": False}):  # given to the nannies
+        cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
+                               memory_limit=memory_limit or "auto", dashboard_address=":0")
+    with cluster, Client(cluster) as client:
         yield client
 
 
