@@ -46,7 +46,7 @@ def client_from_options(workers: int | None = None, scheduler: str | None = None
     import dask
 
     # the workers' statistical profiler (a stack sample every 10 ms, for the dashboard's
-    # profile page) costs each worker about 2 % of a core; camplan's tasks are two kernels
+    # profile page) costs each worker about 2 % of a core, idle or busy, here
     with dask.config.set({"distributed.worker.profile.enabled": False}):  # given to the nannies
         cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
                                memory_limit=memory_limit or "auto", dashboard_address=":0")
