@@ -30,11 +30,13 @@ def phase_table(one: dict) -> str:
              f"{other:.3f}", f"{other / total:.1%}", "partly (holds the GIL between calls)"],
             ["calling thread: context, work estimate and plan, CSR assembly, loop",
              f"{p['caller']:.3f}", f"{p['caller'] / total:.1%}",
-             "assembly's fill on threads; the rest no"],
+             "partly: the work estimate and the CSR fill on threads, each block's row "
+             "count while the tiles run; the context and the rest no"],
             ["total", f"{total:.3f}", "100%", ""]]
     strict, bound = p["caller"] / total, (p["caller"] + other) / total
     return (markdown_table(["phase (1 thread)", "CPU s", "share", "runs in parallel"], rows)
-            + f"\n\nSerial fraction s between {strict:.1%} (the calling thread only) and "
+            + f"\n\nSerial fraction s between {strict:.1%} (the calling thread only, all "
+            "of it counted serial) and "
             f"{bound:.1%} (all of the tiles' Python glue counted serial): Amdahl's 2-thread "
             f"speed-up 1/(s + (1 − s)/2) between {_amdahl(bound):.2f}× and "
             f"{_amdahl(strict):.2f}×. Load average before the run: {one['load']:.1f}.")
