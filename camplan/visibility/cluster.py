@@ -105,10 +105,9 @@ def run_on_client(client: Any, context: BuildContext, tiles: list[Tile],
     order = list(range(len(tiles))) if order is None else [int(i) for i in order]
     futures = client.map(_remote_tile, [tiles[i] for i in order], order, context=shared,
                          directory=None if directory is None else str(directory), pure=False)
-    try:
-        for future in as_completed(futures):
+    try:  # results gathered in the background as tasks finish, not one round trip each
+        for future, result in as_completed(futures, with_results=True):
             interrupt.check()
-            result = future.result()
             future.release()
             yield result
     finally:
