@@ -20,7 +20,7 @@ randgreedi solve the 20 × 20 district and dense room10; and a dense room10 whos
 exceeds each worker's memory limit is built through shards and solved. The tables and prose
 are written by ``_scale_report.py``, to ``results/scale.md``.
 
-    python benchmarks/scale.py            # four sizes (a few minutes on an idle machine)
+    python benchmarks/scale.py            # four sizes, three runs per mode (--runs 1: one)
     python benchmarks/scale.py --quick    # sizes 1 and 2 only
 """
 
