@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import itertools
 import os
+import queue
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -100,17 +101,26 @@ def _threaded(run: Callable[[Tile], TileResult], tiles: list[Tile],
               workers: int) -> Iterator[TileResult]:
     """Tiles on ``workers`` threads, at most 2 × workers in flight, results as they complete
     (the assembly does not depend on their order). A finished tile's successor is submitted
-    before its result is handed on, so no thread waits for a slower tile ahead of it."""
+    before its result is handed on, so no thread waits for a slower tile ahead of it; each
+    finished tile puts itself in a queue, so the calling thread's wait is one lock."""
+    finished: queue.SimpleQueue[Future] = queue.SimpleQueue()
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="camplan-tile") as pool:
-        queue = iter(tiles)
-        pending = {pool.submit(run, tile) for tile in itertools.islice(queue, 2 * workers)}
+        ahead, pending = iter(tiles), set()
+
+        def submit(count: int) -> None:
+            for tile in itertools.islice(ahead, count):
+                future = pool.submit(run, tile)
+                future.add_done_callback(finished.put)
+                pending.add(future)
+
+        submit(2 * workers)
         try:
             while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                future = finished.get()
+                pending.discard(future)
                 interrupt.check()
-                pending |= {pool.submit(run, tile) for tile in itertools.islice(queue, len(done))}
-                for future in done:
-                    yield future.result()
+                submit(1)
+                yield future.result()
         finally:
             for future in pending:
                 future.cancel()
