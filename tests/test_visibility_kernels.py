@@ -77,9 +77,11 @@ def test_tiles_by_estimated_work_cover_every_pair_once_and_close_at_the_target()
         assert len(tiles) >= work.sum() / (per_tile + work.max())  # none far above it
 
 
-def test_work_estimate_skips_positions_beyond_the_depth_of_field():
+def test_work_estimate_skips_positions_beyond_the_depth_of_field(monkeypatch):
     """On a district, most position groups lie beyond a candidate's d_max: the estimate is far
-    below candidates × samples yet never below the samples the candidate sees."""
+    below candidates × samples yet never below the samples the candidate sees; split over
+    threads it is the same, bit for bit."""
+    from camplan.visibility import tiles
     from camplan.visibility.tiles import BuildContext, estimate_work
 
     city = _city(3)
@@ -90,6 +92,9 @@ def test_work_estimate_skips_positions_beyond_the_depth_of_field():
     assert work.sum() < 0.8 * len(city.candidates) * len(city.targets)
     seen = city.visibility(backend="embree", progress=False, workers=1).matrix.getnnz(axis=0)
     assert (work.sum(axis=1) >= seen).all()
+    monkeypatch.setattr(tiles, "ESTIMATE_CANDIDATES", 1)
+    split, same_spans = estimate_work(context, workers=3)
+    assert same_spans == spans and split.tobytes() == work.tobytes()
 
 
 def _city(blocks: int):
@@ -293,7 +298,12 @@ def test_a_context_sends_repeated_target_fields_once_and_irregular_ones_whole():
             for name in ("position", "theta", "beta_start", "position_index"):
                 a, b = getattr(copy.targets, name), getattr(targets, name)
                 assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+            for name in ("theta_cos", "theta_sin", "view_start"):  # sent or recomputed
+                a, b = getattr(copy, name), getattr(context, name)
+                assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
             assert copy.offsets.tobytes() == context.offsets.tobytes()
+        # the per-sample cosines travel as one position's pattern where every position repeats it
+        assert len(context.__getstate__()["per_sample"]) == (3 if targets is not irregular else 0)
     m = len(regular)
     assert sizes[1] > sizes[0] + 0.9 * 16 * m  # theta and beta_start (float64) sent whole
     assert sizes[2] > sizes[0] + 24 * m  # the positions sent whole

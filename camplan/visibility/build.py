@@ -7,10 +7,12 @@ consults :mod:`camplan.interrupt`, so Ctrl-C stops it within about one tile's ti
 
 from __future__ import annotations
 
+import itertools
 import os
+import queue
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +23,7 @@ from camplan.cameras import CandidateTable
 from camplan.environment import Environment
 from camplan.progress import progress_bar
 from camplan.targets import TargetSamples
-from camplan.visibility.assembly import assemble
+from camplan.visibility.assembly import Assembly
 from camplan.visibility.backends import DEFAULT_TOLERANCE, backend_name
 from camplan.visibility.matrix import BuildStats, VisibilityMatrix
 from camplan.visibility.shards import ShardedMatrix, write_manifest, write_tile
@@ -69,7 +71,7 @@ def _plan(context: BuildContext, n: int, m: int, workers: int, on_cluster: bool,
                                 for t in tiles], dtype=float)
     if n == 0 or m == 0:
         return [], np.zeros(0)
-    work, spans = estimate_work(context)
+    work, spans = estimate_work(context, 1 if on_cluster else workers)
     total = float(work.sum())
     per_tile = min(DASK_TILE_WORK if on_cluster else TILE_WORK,
                    max(MIN_TILE_WORK, total / (4 * workers)))
@@ -97,19 +99,28 @@ def _serial(run: Callable[[Tile], TileResult], tiles: list[Tile]) -> Iterator[Ti
 
 def _threaded(run: Callable[[Tile], TileResult], tiles: list[Tile],
               workers: int) -> Iterator[TileResult]:
-    """Tiles on ``workers`` threads, at most 2 × workers in flight, results in tile order."""
+    """Tiles on ``workers`` threads, at most 2 × workers in flight, results as they complete
+    (the assembly does not depend on their order). A finished tile's successor is submitted
+    before its result is handed on, so no thread waits for a slower tile ahead of it; each
+    finished tile puts itself in a queue, so the calling thread's wait is one lock."""
+    finished: queue.SimpleQueue[Future] = queue.SimpleQueue()
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="camplan-tile") as pool:
-        pending = []
-        queue = iter(tiles)
+        ahead, pending = iter(tiles), set()
+
+        def submit(count: int) -> None:
+            for tile in itertools.islice(ahead, count):
+                future = pool.submit(run, tile)
+                future.add_done_callback(finished.put)
+                pending.add(future)
+
+        submit(2 * workers)
         try:
-            for tile in queue:
-                pending.append(pool.submit(run, tile))
-                if len(pending) >= 2 * workers:
-                    interrupt.check()
-                    yield pending.pop(0).result()
             while pending:
+                future = finished.get()
+                pending.discard(future)
                 interrupt.check()
-                yield pending.pop(0).result()
+                submit(1)
+                yield future.result()
         finally:
             for future in pending:
                 future.cancel()
@@ -163,7 +174,11 @@ def visibility_matrix(
                            tolerance, values)
     n, m = len(candidates), len(targets)
     workers = default_workers() if workers is None else max(1, int(workers))
+    shared = None
     if client is not None:
+        from camplan.visibility.cluster import broadcast, run_on_client
+
+        shared = broadcast(client, context)  # travels while the tiles are planned
         workers = max(1, len(client.scheduler_info().get("workers", {})))
     tiles, estimate = _plan(context, n, m, workers, client is not None, tile_pairs,
                             chunk_size)
@@ -181,17 +196,16 @@ def visibility_matrix(
             return run_tile(context, tile)
     tiles_here = False
     if client is not None:
-        from camplan.visibility.cluster import run_on_client
         # largest estimated work first (longest-processing-time order): the last tasks to
         # start are the smallest, so the workers finish close together
         order = np.argsort(-estimate, kind="stable")
-        results = run_on_client(client, context, tiles, directory, order)
+        results = run_on_client(client, context, tiles, directory, order, shared)
         stats.workers = workers
     elif workers == 1 or len(tiles) < 2:
         results, stats.workers, tiles_here = _serial(run, tiles), 1, True
     else:
         results, stats.workers = _threaded(run, tiles, workers), workers
-    blocks: list[TileResult] = []
+    assembly = Assembly((m, n))  # counts each block as it arrives, while tiles still run
     nnz: dict[Tile, int] = {}
     with progress_bar(len(tiles), "visibility", progress) as advance:
         for result in results:
@@ -205,7 +219,7 @@ def visibility_matrix(
             stats.kernel_cpu_seconds += result.kernel_cpu_seconds
             stats.tile_cpu_seconds += result.tile_cpu_seconds
             if result.rows is not None:
-                blocks.append(result)
+                assembly.add(result)
             nnz[result.tile] = result.nnz
             stats.chunks += 1
             advance(1)
@@ -215,7 +229,7 @@ def visibility_matrix(
         return write_manifest(directory, candidates, targets, values, tiles,
                               [nnz[tile] for tile in tiles], stats)
     assembly_started = time.perf_counter()
-    matrix = assemble(blocks, (m, n), workers if client is None else default_workers())
+    matrix = assembly.csr(workers if client is None else default_workers())
     stats.assembly_seconds = time.perf_counter() - assembly_started
     stats.visible = int(matrix.nnz)
     stats.seconds = time.perf_counter() - started
