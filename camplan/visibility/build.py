@@ -43,10 +43,10 @@ from camplan.visibility.tiles import (
 #: :func:`~.tiles.estimate_work`): 10–40 ms on one core here, so the per-tile Python work
 #: (~0.1 ms) is under 1 % and a stop request is honoured within a fraction of a second.
 TILE_WORK = 1 << 23
-#: Estimated work per Dask task: a mean of about 0.1 s of CPU per task on the 20 × 20 city
-#: district here (``results/scale.md``; 2^26 gave 0.07 s), so Dask's own few ms per task
-#: (scheduling, serialising the block) stay a few per cent.
-DASK_TILE_WORK = 1 << 27
+#: Estimated work per Dask task: at least 0.1 s of CPU per task on the 20 × 20 city district
+#: here (``results/scale.md``; with the closed-form orientation kernel 2^27 gave 0.093 s), so
+#: Dask's own few ms per task (scheduling, serialising the block) stay a few per cent.
+DASK_TILE_WORK = 1 << 28
 #: Smallest default tile (estimated work), when a small build is split so every worker has
 #: about four tiles.
 MIN_TILE_WORK = 1 << 18
