@@ -304,17 +304,23 @@ def relative_gap(bound: float | None, objective: float | None) -> float | None:
     return 0.0 if gap < 1e-9 else gap
 
 
-def _tightened(problem: Problem, bound: float) -> float:
-    """Round a bound to the objective's lattice when the objective takes integer values only.
-
-    FIX with integer weights, integer σ and no localization; MIN with integer costs.
-    """
+def objective_is_integral(problem: Problem) -> bool:
+    """Whether every placement's objective is an integer: FIX with integer weights, integer σ
+    and no localization; MIN with integer costs."""
     if problem.sense == "fix":
-        integral = (problem.localization is None and float(problem.penalty).is_integer()
+        return bool(problem.localization is None and float(problem.penalty).is_integer()
                     and np.all(np.mod(problem.weights, 1) == 0))
-        return float(math.floor(bound + BOUND_TOLERANCE)) if integral else bound
-    integral = bool(np.all(np.mod(problem.costs, 1) == 0))
-    return float(math.ceil(bound - BOUND_TOLERANCE)) if integral else bound
+    return bool(np.all(np.mod(problem.costs, 1) == 0))
+
+
+def _tightened(problem: Problem, bound: float) -> float:
+    """Round a bound to the objective's lattice when the objective takes integer values only
+    (`objective_is_integral`)."""
+    if not objective_is_integral(problem):
+        return bound
+    if problem.sense == "fix":
+        return float(math.floor(bound + BOUND_TOLERANCE))
+    return float(math.ceil(bound - BOUND_TOLERANCE))
 
 
 def _contradicted(problem: Problem, bound: float | None, objective: float | None) -> bool:

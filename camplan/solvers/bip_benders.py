@@ -37,7 +37,13 @@ from camplan.problems.presolve import presolve
 from camplan.problems.reductions import lift, without_dominated
 from camplan.solvers._benders_cuts import CoverageBlocks
 from camplan.solvers._repair import round_and_repair
-from camplan.solvers.base import Capabilities, Solver, SolveResult, UnsupportedProblemError
+from camplan.solvers.base import (
+    Capabilities,
+    Solver,
+    SolveResult,
+    UnsupportedProblemError,
+    objective_is_integral,
+)
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock
 from camplan.solvers.warm_start import check_warm_start, warm_start_placement
@@ -335,7 +341,7 @@ class BipBenders(Solver):
         model.addPyCons(constraint)
         progress = progress_class(clock)
         model.includeEventhdlr(progress, "camplan_progress", "trace and Ctrl-C")
-        if fix and _integral(reduced.weights) and _integral(np.array([reduced.penalty])):
+        if fix and objective_is_integral(reduced):
             # Every solution with θ_B = f_B(y) (and an optimal one has it) has an integral
             # objective; SCIP then rounds its dual bound, so a bound below incumbent + 1 is a
             # proof (θ is continuous, so SCIP cannot see this itself).
@@ -423,11 +429,6 @@ def _has_param(model, name: str) -> bool:
     except KeyError:
         return False
     return True
-
-
-def _integral(values: np.ndarray) -> bool:
-    """Whether every value is an integer (to within 1e-9)."""
-    return bool(np.all(np.abs(values - np.round(values)) <= 1e-9))
 
 
 def _core_point(problem: Problem) -> np.ndarray:
