@@ -190,3 +190,74 @@ def big_table(big: dict) -> str:
             "shards block by block (the CSR is never assembled; `results/scale_solvers.md` "
             "measures that path's memory against the target count).\n\n"
             + markdown_table(["quantity", "value"], rows))
+
+
+def _median(values: list[float]) -> float:
+    ordered = sorted(values)
+    middle = len(ordered) // 2
+    return ordered[middle] if len(ordered) % 2 else (ordered[middle - 1] + ordered[middle]) / 2
+
+
+def speedup_table(largest: dict) -> tuple[str, dict]:
+    """Turn by turn at the largest size: wall seconds, kernel CPU seconds and speed-ups, raw
+    and divided by the machine's speed in that run (see ``SPEEDUP_TEXT``); with the medians
+    over the turns (``medians``: raw and normalised 2-thread speed-up, the control's, and the
+    Dask overheads over 2 threads)."""
+    one, two, pair = largest["threads-1"], largest["threads-2"], largest["pair-1"]
+    dask, shards = largest["dask-2"], largest["dask-2-shards"]
+
+    def pace(mode: dict, turn: int) -> float:  # wall s per kernel CPU s in that run
+        return mode["walls"][turn] / mode["kernels"][turn]
+
+    rows, columns = [], {key: [] for key in ("raw", "norm", "pair", "pair_norm", "dask",
+                                            "dask_norm", "shards_norm")}
+    for turn in range(len(one["walls"])):
+        values = {"raw": one["walls"][turn] / two["walls"][turn],
+                  "norm": pace(one, turn) / pace(two, turn),
+                  "pair": 2 * one["walls"][turn] / pair["walls"][turn],
+                  "pair_norm": pace(one, turn) / pace(pair, turn),
+                  "dask": dask["walls"][turn] / two["walls"][turn] - 1,
+                  "dask_norm": pace(dask, turn) / pace(two, turn) - 1,
+                  "shards_norm": pace(shards, turn) / pace(two, turn) - 1}
+        for key, value in values.items():
+            columns[key].append(value)
+        rows.append([turn + 1, " / ".join(f"{m['loads'][turn]:.1f}" for m in (one, two, pair)),
+                     *(f"{m['walls'][turn]:.2f} / {m['kernels'][turn]:.2f}"
+                       for m in (one, two, pair, dask, shards)),
+                     f"{two['kernels'][turn] / one['kernels'][turn]:.2f} / "
+                     f"{pair['kernels'][turn] / (2 * one['kernels'][turn]):.2f}",
+                     f"{values['raw']:.2f}× / {values['norm']:.2f}×",
+                     f"{values['pair']:.2f}× / {values['pair_norm']:.2f}×",
+                     f"{values['dask'] * 100:+.0f} % / {values['dask_norm'] * 100:+.0f} %",
+                     f"{values['shards_norm'] * 100:+.0f} %"])
+    medians = {key: _median(values) for key, values in columns.items()}
+    rows.append(["median", "", "", "", "", "", "", "",
+                 f"{medians['raw']:.2f}× / {medians['norm']:.2f}×",
+                 f"{medians['pair']:.2f}× / {medians['pair_norm']:.2f}×",
+                 f"{medians['dask'] * 100:+.0f} % / {medians['dask_norm'] * 100:+.0f} %",
+                 f"{medians['shards_norm'] * 100:+.0f} %"])
+    table = markdown_table(
+        ["turn", "load before: 1 thread / 2 threads / control",
+         "1 thread: wall s / kernel CPU s", "2 threads", "control (two builds at once; kernel "
+         "CPU of both)", "2 Dask workers", "2 Dask workers, shards",
+         "kernel CPU ÷ 1 thread's: 2 threads / control (per build)",
+         "2 threads' speed-up: raw / normalised", "control's speed-up: raw / normalised",
+         "Dask over 2 threads: raw / normalised", "Dask with shards over 2 threads, "
+         "normalised"], rows)
+    return table, medians
+
+
+SPEEDUP_TEXT = (
+    "Wall times of one mode spread by up to 1.7× between consecutive runs on this virtual "
+    "machine, idle or not, and the fused kernel's CPU seconds spread with them, although "
+    "every run's kernel does the same work (the same candidates × positions, on any tiling): "
+    "the host lends each virtual core more or less of a physical one from run to run. So a "
+    "wall-time ratio of two runs measures the host as much as the build. Each run's *pace*, "
+    "its wall seconds per kernel CPU second, divides that out: *normalised* speed-up = pace "
+    "of the 1-thread run ÷ pace of the 2-thread run of the same turn (the kernel CPU of a "
+    "2-way run counts both threads). What it does not see is a slowdown the two threads cause "
+    "each other (shared cache or memory bandwidth): that is what the *control* measures — two "
+    "independent 1-thread builds started at once, sharing nothing but the machine. Its raw "
+    "speed-up (twice the 1-thread wall time over the later build's) is the most any 2-way "
+    "build could get from the machine in that turn, and its kernel CPU per build against the "
+    "1-thread run's shows what running two at once costs the kernel itself.")

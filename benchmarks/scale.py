@@ -2,14 +2,14 @@
 
 For ``environments/make_city.py`` districts of 3 × 3, 6 × 6, 10 × 10 and 20 × 20 blocks, the
 visibility matrix is built in a fresh Python process per run, three runs per mode (the modes
-taking turns): one thread, two threads, a 2-worker Dask ``LocalCluster`` (worker processes,
-one thread each) returning sparse blocks, and the same cluster writing shards (each worker
-holds one tile's block at a time). Reported per mode, from its best run (minimum wall
-seconds): wall seconds, pairs per second, peak resident memory of the process (threads) or of
-each worker (Dask; Python, numba and Embree included), bytes moved (the context broadcast to
+taking turns): one thread, two threads, a 2-worker Dask ``LocalCluster`` (worker processes, one
+thread each) returning sparse blocks, the same cluster writing shards (each worker holds one
+tile's block at a time), and a control: two 1-thread builds in two processes at once, the
+machine's own 2-way throughput at that moment. Reported per mode, from its best run (minimum
+wall seconds): wall seconds, pairs per second, peak resident memory of the process (threads) or
+of each worker (Dask; Python, numba and Embree included), bytes moved (the context broadcast to
 each worker plus the blocks returned), and whether the matrix equals the 1-thread one bit for
-bit; beside them every run's wall seconds and the load average before it: the machine is
-shared.
+bit; beside them every run's wall seconds and the load average before it: the machine is shared.
 
 The single-thread build's CPU seconds per phase (BuildStats: the fused kernel, the occlusion
 queries, the rest of the tiles, the calling thread) give the serial fraction; the Dask build's
@@ -42,11 +42,13 @@ from pathlib import Path
 from _report import ENVIRONMENTS, markdown_table, write_result
 from _scale_report import (
     SOLVER_TEXT,
+    SPEEDUP_TEXT,
     big_table,
     dask_table,
     extrapolation,
     phase_table,
     solver_table,
+    speedup_table,
 )
 
 #: Per-worker memory limit of the out-of-core run.
@@ -59,7 +61,8 @@ SOLVER_BLOCKS = 20
 #: Fresh-process runs of each timed mode; the tables report the best (minimum wall) one.
 RUNS = 3
 MODES = {"threads-1": "1 thread", "threads-2": "2 threads", "dask-2": "2 Dask workers",
-         "dask-2-shards": "2 Dask workers, shards"}
+         "dask-2-shards": "2 Dask workers, shards",
+         "pair-1": "control: two 1-thread builds at once"}
 
 
 def _make_city():
@@ -283,6 +286,25 @@ def _run(args: list[str]) -> dict:
     return result
 
 
+def _run_pair(study_path: Path) -> dict:
+    """Two 1-thread builds of ``study_path`` in two fresh processes at once: the work of two
+    builds with nothing shared but the machine, so their throughput against one build alone
+    is the most any 2-way build could get from this machine at that moment. ``seconds`` is
+    the later one's wall time, ``work`` 2, the phases summed over both."""
+    load = os.getloadavg()[0]
+    command = [sys.executable, __file__, "--one", str(study_path), "threads-1"]
+    runs = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    both = [json.loads(run.communicate()[0].strip().splitlines()[-1]) for run in runs]
+    if any(run.returncode for run in runs):
+        raise RuntimeError("a build of the pair failed")
+    result = dict(both[0], seconds=max(r["seconds"] for r in both), work=2, load=load,
+                  peak_mb=[p for r in both for p in r["peak_mb"]],
+                  walls_of_pair=[r["seconds"] for r in both])
+    result["phases"] = {key: sum(r["phases"][key] for r in both) for key in both[0]["phases"]}
+    result["digest"] = both[0]["digest"] if both[0]["digest"] == both[1]["digest"] else "differ"
+    return result
+
+
 def measure_size(study_path: Path, solve: bool = False, runs: int = RUNS) -> dict:
     """Every mode of :data:`MODES` on one district, ``runs`` fresh-process runs each, the
     modes taking turns (so a spell of load falls on all of them alike); per mode the best
@@ -292,14 +314,18 @@ def measure_size(study_path: Path, solve: bool = False, runs: int = RUNS) -> dic
     done: dict[str, list[dict]] = {mode: [] for mode in MODES}
     for run in range(runs):
         for mode in MODES:
-            extra = ["--solve"] if solve and run == 0 and mode == "threads-1" else []
-            done[mode].append(_run(["--one", str(study_path), mode, *extra]))
+            if mode == "pair-1":
+                done[mode].append(_run_pair(study_path))
+            else:
+                extra = ["--solve"] if solve and run == 0 and mode == "threads-1" else []
+                done[mode].append(_run(["--one", str(study_path), mode, *extra]))
             print(mode, f"{done[mode][-1]['seconds']:.2f} s", flush=True)
     best = {}
     for mode, results in done.items():
         best[mode] = dict(min(results, key=lambda r: r["seconds"]))
         best[mode]["walls"] = [r["seconds"] for r in results]
         best[mode]["loads"] = [r["load"] for r in results]
+        best[mode]["kernels"] = [r["phases"]["kernel"] for r in results]
         if "solvers" in results[0]:
             best[mode]["solvers"] = results[0]["solvers"]
     return best
@@ -349,11 +375,12 @@ def main() -> None:
                              f"{r['pairs']:.3g}", MODES[mode],
                              " / ".join(f"{x:.1f}" for x in r["loads"]),
                              " / ".join(f"{x:.2f}" for x in r["walls"]),
-                             f"{r['seconds']:.2f}", f"{r['pairs'] / r['seconds']:.3g}",
-                             f"{base['seconds'] / r['seconds']:.2f}×",
+                             f"{r['seconds']:.2f}",
+                             f"{r.get('work', 1) * r['pairs'] / r['seconds']:.3g}",
+                             f"{r.get('work', 1) * base['seconds'] / r['seconds']:.2f}×",
                              " / ".join(f"{p:.0f}" for p in r["peak_mb"]),
                              f"{r['moved'] / 1e6:.1f}", r["tiles"],
-                             f"{r['phases']['tiles'] / max(r['tiles'], 1):.3f}",
+                             f"{r['phases']['tiles'] / max(r.get('work', 1) * r['tiles'], 1):.3f}",
                              r["digest"] == base["digest"]])
                 print(rows[-1], flush=True)
         dense = _run(["--dense"])
@@ -366,6 +393,7 @@ def main() -> None:
     threads, dask = largest["threads-2"]["seconds"], largest["dask-2"]["seconds"]
     shard_peaks = [max(by_size[b]["dask-2-shards"]["peak_mb"]) for b in sizes]
     tile_work, dask_tile_work = _tile_sizes()
+    speedup, medians = speedup_table(largest)
     body = "\n\n".join([
         "Districts from `environments/make_city.py` (seed 0). Each run is a fresh process; "
         f"every mode runs {args.runs} times, the modes of a district taking turns, and the "
@@ -383,7 +411,9 @@ def main() -> None:
         "every position repeats it; *mean tile CPU s* is the tiles' own CPU time over their "
         "number. *Same* "
         "compares the best run's CSR with the best 1-thread run's bit for bit. The machine "
-        "is shared: a loaded machine slows the 2-way runs most.",
+        "is shared: a loaded machine slows the 2-way runs most. The *control* runs two "
+        "1-thread builds in two processes at once (its wall time: the later one's; its "
+        "pairs/s and speed-up count both builds' work): see the section after the table.",
         markdown_table(["district", "candidates", "targets", "pairs", "mode",
                         "load avg before each run", "wall s, each run", "wall s (best)",
                         "pairs/s", "speed-up vs 1 thread", "peak MB",
@@ -395,6 +425,15 @@ def main() -> None:
             largest["dask-2"]["walls"], largest["threads-2"]["walls"], strict=True))
         + "). Worker peak memory of the sharded path across the sizes: "
         + ", ".join(f"{p:.0f} MB" for p in shard_peaks) + ".",
+        "## Speed-up turn by turn, and the machine's own (largest district)",
+        SPEEDUP_TEXT,
+        speedup,
+        f"Medians over the {args.runs} turns: 2 threads {medians['raw']:.2f}× raw, "
+        f"{medians['norm']:.2f}× normalised (goal ≥ 1.8×); the control, two independent "
+        f"builds, {medians['pair']:.2f}× raw, {medians['pair_norm']:.2f}× normalised; 2 Dask "
+        f"workers {medians['dask'] * 100:+.0f} % raw, {medians['dask_norm'] * 100:+.0f} % "
+        f"normalised over 2 threads, {medians['shards_norm'] * 100:+.0f} % with shards "
+        "(goal ≤ +15 %).",
         "## Where the single-thread build's time goes (largest district)",
         phase_table(largest["threads-1"]),
         "## Where the Dask build's time goes (largest district)",
