@@ -273,3 +273,24 @@ def test_a_bound_the_placement_beats_is_dropped_and_optimal_is_not_claimed(name)
     assert result.objective == exact.objective and "wrong side" in result.message
     within = solver.finish(problem, Clock(), exact.chosen, "optimal", bound=exact.objective)
     assert (within.status, within.bound) == ("optimal", exact.objective)
+
+
+def test_an_error_stop_with_a_solution_keeps_its_bound_unless_the_placement_beats_it():
+    # HiGHS stopping with an error status but a feasible solution (seen near a memory cap)
+    # is "feasible" first, so its dual bound is kept; Solver.finish still drops one the
+    # placement beats
+    from camplan.solvers.bip import stop_outcome
+    from camplan.solvers.termination import Clock
+
+    assert stop_outcome("error", True, 12.0) == ("feasible", 12.0)
+    assert stop_outcome("error", False, 12.0) == ("error", None)
+    assert stop_outcome("time_limit", True, 12.0) == ("time_limit", 12.0)
+    problem = instance("fix-k1")
+    exact = solvers.solve(problem, solver="bip")
+    solver = solvers.get_solver("bip")()
+    for given, kept in ((exact.objective + 3.0, exact.objective + 3.0),
+                        (exact.objective - 5.0, None)):
+        status, bound = stop_outcome("error", True, given)
+        result = solver.finish(problem, Clock(), exact.chosen, status, bound=bound)
+        assert (result.status, result.objective, result.bound) == ("feasible", exact.objective,
+                                                                   kept)

@@ -93,3 +93,19 @@ def test_bip_with_symmetry_rows_proves_the_optimum_from_a_violating_warm_start()
         # HiGHS took the start (mapped onto the rows' side) as its first incumbent
         first = next(value for _, value, _ in result.trace if value is not None)
         assert first == problem.objective(start)
+
+
+def test_bip_benders_hands_scip_its_warm_start_mapped_onto_the_ordering_rows():
+    from camplan.solvers import solve
+
+    problem = ring(sense="fix", k=1, cameras=3)
+    leader = find_symmetries(problem).levels[0][0]
+    start = [(leader + 1 + 2 * i) % 12 for i in range(3)]  # leaves the leader out
+    assert leader not in start and problem.objective(start) < brute_force(problem).value
+    result = solve(problem, "bip-benders", gap=0.0, symmetry=True, warm_start=start)
+    assert result.status == "optimal" and result.info["symmetry_pairs"] > 0
+    assert result.objective == brute_force(problem).value >= problem.objective(start)
+    assert result.info["warm_start_objective"] == problem.objective(start)
+    # SCIP took the start (mapped onto the rows' side) as its first incumbent
+    first = next(value for _, value, _ in result.trace if value is not None)
+    assert first == problem.objective(start)

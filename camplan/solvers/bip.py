@@ -167,11 +167,9 @@ class Bip(Solver):
         has_solution = info.primal_solution_status == highspy.kSolutionStatusFeasible
         chosen = lift_back(formulation.placement(highs.getSolution().col_value)
                            if has_solution else None)
-        bound = info.mip_dual_bound if status in ("optimal", "time_limit", "feasible") else None
+        status, bound = stop_outcome(status, has_solution, info.mip_dual_bound)
         chosen, message = incumbent_or_repair(problem, chosen, status, "HiGHS",
                                               start_placement)
-        if status == "error" and has_solution:
-            status = "feasible"
         if status == "infeasible":
             message = "HiGHS proved the problem infeasible"
         details = {
@@ -190,6 +188,17 @@ class Bip(Solver):
             "symmetry_pairs": None if symmetries is None else len(symmetries.pairs()),
         }
         return self.finish(problem, clock, chosen, status, bound, trace.rows, message, details)
+
+
+def stop_outcome(status: str, has_solution: bool, dual_bound: float) -> tuple[str, float | None]:
+    """(status, bound) of a HiGHS stop: ``status`` as `STATUS_MAP` names it, whether HiGHS
+    holds a feasible solution, and its ``mip_dual_bound``. An "error" stop that still holds a
+    solution is "feasible" — decided first, so that it keeps HiGHS's dual bound like every
+    other stop with an incumbent; `Solver.finish` then drops a bound the placement beats."""
+    if status == "error" and has_solution:
+        status = "feasible"
+    bound = dual_bound if status in ("optimal", "time_limit", "feasible") else None
+    return status, bound
 
 
 def _add_ordering_rows(highs: Any, reduced: Problem, formulation: Any) -> Any:

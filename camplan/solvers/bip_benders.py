@@ -216,14 +216,16 @@ class BipBenders(Solver):
         Apply `camplan.problems.presolve` (collapsing, dominance, two-row inequalities) first.
     symmetry:
         Break the candidate symmetries `camplan.problems.symmetry` finds (orbit ordering
-        constraints) — exact; off by default.
+        constraints) — exact; off by default. A warm start is mapped to its image that
+        satisfies them (`Symmetries.canonical`, as in ``bip``).
     verbose:
         Print SCIP's log.
     scip_params:
         Further SCIP parameters by name, e.g. ``{"separating/maxroundsroot": 20}``.
 
     ``info``: ``collapsed_rows``, ``blocks``, ``cuts``, ``separation_rounds``, ``nodes``,
-    ``presolve`` (what the presolve did), ``native_status``.
+    ``presolve`` (what the presolve did), ``symmetry_pairs`` (ordering rows added, None
+    without ``symmetry``), ``native_status``.
     """
 
     name = "bip-benders"
@@ -309,6 +311,15 @@ class BipBenders(Solver):
             start_placement = lift(np.flatnonzero(problem.mask(given)), dominator)
             if not reduced.is_feasible(start_placement):
                 start_placement = None
+        symmetries = None
+        if self.symmetry:
+            from camplan.problems.symmetry import find_symmetries
+
+            symmetries = find_symmetries(reduced)
+            if start_placement is not None:
+                # The start must satisfy the ordering rows below, or SCIP drops it: its image
+                # under the symmetries does, with the same value (as `bip` hands HiGHS).
+                start_placement = symmetries.canonical(start_placement)
         # The first master LP holds the cuts at y = 0 (the aggregated linking rows), at the
         # in-out core point and at the warm start, so that the root does not begin from a
         # bound of Σ W_B.
@@ -323,10 +334,8 @@ class BipBenders(Solver):
                     float(c) * y[i] for i, c in zip(cuts.indices[start:end],
                                                     cuts.data[start:end], strict=True)),
                     name=f"initial{index}_{b}")
-        if self.symmetry:
-            from camplan.problems.symmetry import ordering_pairs
-
-            for first, second in ordering_pairs(reduced):
+        if symmetries is not None:
+            for first, second in symmetries.pairs():
                 model.addCons(y[first] >= y[second], name=f"orbit_{first}_{second}")
         handler_class, progress_class = _handler_classes()
         handler = handler_class(blocks, y, theta)
@@ -418,6 +427,7 @@ class BipBenders(Solver):
             "warm_start_objective": None if start_placement is None
             else problem.objective(start_placement),
             "presolve": "off" if report is None else report.summary(),
+            "symmetry_pairs": None if symmetries is None else len(symmetries.pairs()),
         }
         return self.finish(problem, clock, chosen, status, bound, progress.rows, message, info)
 
