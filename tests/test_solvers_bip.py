@@ -276,10 +276,10 @@ def test_a_bound_the_placement_beats_is_dropped_and_optimal_is_not_claimed(name)
 
 
 def test_an_error_stop_with_a_solution_keeps_its_bound_unless_the_placement_beats_it():
-    # HiGHS stopping with an error status but a feasible solution (seen near a memory cap)
-    # is "feasible" first, so its dual bound is kept; Solver.finish still drops one the
-    # placement beats
-    from camplan.solvers.bip import stop_outcome
+    # a backend stopping with an error status but a feasible solution (HiGHS near a memory
+    # cap, SCIP with numerical troubles) is "feasible" first, so its dual bound is kept;
+    # Solver.finish still drops one the placement beats
+    from camplan.solvers.base import stop_outcome
     from camplan.solvers.termination import Clock
 
     assert stop_outcome("error", True, 12.0) == ("feasible", 12.0)

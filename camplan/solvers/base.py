@@ -41,6 +41,7 @@ __all__ = [
     "SolverUnavailableError",
     "UnsupportedProblemError",
     "relative_gap",
+    "stop_outcome",
 ]
 
 #: The statuses every solver reports (the backend's own status is kept in ``info``):
@@ -294,6 +295,19 @@ class Solver:
             seconds=clock.elapsed(), trace=trace, solver=self.name,
             message=message, info=dict(info or {}),
         )
+
+
+def stop_outcome(status: str, has_solution: bool, dual_bound: float | None
+                 ) -> tuple[str, float | None]:
+    """(status, bound) of an exact backend's stop: ``status`` as its ``status_map`` names it,
+    whether the backend holds a feasible solution, and its dual bound. An "error" stop that
+    still holds a solution (HiGHS near a memory cap, SCIP's "error in LP solver") is
+    "feasible" — decided first, so that it keeps the dual bound like every other stop with an
+    incumbent; `Solver.finish` then drops a bound the placement beats."""
+    if status == "error" and has_solution:
+        status = "feasible"
+    kept = status in ("optimal", "time_limit", "feasible", "interrupted")
+    return status, dual_bound if kept else None
 
 
 def relative_gap(bound: float | None, objective: float | None) -> float | None:

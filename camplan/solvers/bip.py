@@ -22,7 +22,7 @@ import numpy as np
 
 from camplan.problems import Problem, formulate
 from camplan.solvers import _highs
-from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.base import Capabilities, Solver, SolveResult, stop_outcome
 from camplan.solvers.prepare import prepare
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock
@@ -188,17 +188,6 @@ class Bip(Solver):
             "symmetry_pairs": None if symmetries is None else len(symmetries.pairs()),
         }
         return self.finish(problem, clock, chosen, status, bound, trace.rows, message, details)
-
-
-def stop_outcome(status: str, has_solution: bool, dual_bound: float) -> tuple[str, float | None]:
-    """(status, bound) of a HiGHS stop: ``status`` as `STATUS_MAP` names it, whether HiGHS
-    holds a feasible solution, and its ``mip_dual_bound``. An "error" stop that still holds a
-    solution is "feasible" — decided first, so that it keeps HiGHS's dual bound like every
-    other stop with an incumbent; `Solver.finish` then drops a bound the placement beats."""
-    if status == "error" and has_solution:
-        status = "feasible"
-    bound = dual_bound if status in ("optimal", "time_limit", "feasible") else None
-    return status, bound
 
 
 def _add_ordering_rows(highs: Any, reduced: Problem, formulation: Any) -> Any:

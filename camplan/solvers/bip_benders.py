@@ -43,6 +43,7 @@ from camplan.solvers.base import (
     SolveResult,
     UnsupportedProblemError,
     objective_is_integral,
+    stop_outcome,
 )
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock
@@ -391,21 +392,27 @@ class BipBenders(Solver):
         remaining = clock.remaining()
         if remaining is not None:
             model.setParam("limits/time", remaining)
-        model.optimize()
+        failure = ""
+        try:
+            model.optimize()
+        except Exception as error:  # PySCIPOpt raises a bare Exception for a SCIP error
+            # e.g. "unresolved numerical troubles in LP" deep in the tree (seen on the ~10⁶-row
+            # hall with separating/maxrounds 1): the incumbent and the bound of the nodes
+            # solved so far are still SCIP's, so they are returned (`stop_outcome`).
+            failure = f"SCIP stopped with an error: {error}"
         if self.verbose:
             model.printStatistics()
 
-        native = model.getStatus()
-        status = self.status_map.get(native, "error")
+        native = "error" if failure else model.getStatus()
         chosen = None
         if model.getNSols():
             best = model.getBestSol()
             chosen = np.flatnonzero([model.getSolVal(best, v) > 0.5 for v in y])
-        bound = (float(model.getDualbound()) if status in ("optimal", "time_limit", "interrupted")
-                 else None)
+        status, bound = stop_outcome(self.status_map.get(native, "error"), chosen is not None,
+                                     float(model.getDualbound()))
         if bound is not None and not np.isfinite(bound):
             bound = None
-        message = ""
+        message = failure
         if chosen is None and status in ("time_limit", "interrupted"):
             fallback = start_placement if start_placement is not None \
                 else round_and_repair(problem)
