@@ -341,6 +341,9 @@ class BipBenders(Solver):
         handler_class, progress_class = _handler_classes()
         handler = handler_class(blocks, y, theta)
         handler.core = _core_point(reduced)
+        # Cuts at the fractional LP point of every node (sepafreq 1), not only the root: on the
+        # ~10⁶-row hall, root-only separation ran 378 nodes in 600 s and moved the bound from
+        # the root's 8,028,625 to 8,026,417; separating everywhere, 69 nodes reached 7,993,214.
         model.includeConshdlr(handler, "camplan_benders", "combinatorial Benders cuts",
                               sepapriority=1_000_000, enfopriority=-1_000_000,
                               chckpriority=-1_000_000, sepafreq=1, propfreq=-1, eagerfreq=-1,
