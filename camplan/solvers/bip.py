@@ -22,7 +22,7 @@ import numpy as np
 
 from camplan.problems import Problem, formulate
 from camplan.solvers import _highs
-from camplan.solvers.base import Capabilities, Solver, SolveResult
+from camplan.solvers.base import Capabilities, Solver, SolveResult, stop_outcome
 from camplan.solvers.prepare import prepare
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock
@@ -167,11 +167,9 @@ class Bip(Solver):
         has_solution = info.primal_solution_status == highspy.kSolutionStatusFeasible
         chosen = lift_back(formulation.placement(highs.getSolution().col_value)
                            if has_solution else None)
-        bound = info.mip_dual_bound if status in ("optimal", "time_limit", "feasible") else None
+        status, bound = stop_outcome(status, has_solution, info.mip_dual_bound)
         chosen, message = incumbent_or_repair(problem, chosen, status, "HiGHS",
                                               start_placement)
-        if status == "error" and has_solution:
-            status = "feasible"
         if status == "infeasible":
             message = "HiGHS proved the problem infeasible"
         details = {

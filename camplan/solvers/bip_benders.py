@@ -43,6 +43,7 @@ from camplan.solvers.base import (
     SolveResult,
     UnsupportedProblemError,
     objective_is_integral,
+    stop_outcome,
 )
 from camplan.solvers.registry import register
 from camplan.solvers.termination import Clock
@@ -216,14 +217,16 @@ class BipBenders(Solver):
         Apply `camplan.problems.presolve` (collapsing, dominance, two-row inequalities) first.
     symmetry:
         Break the candidate symmetries `camplan.problems.symmetry` finds (orbit ordering
-        constraints) — exact; off by default.
+        constraints) — exact; off by default. A warm start is mapped to its image that
+        satisfies them (`Symmetries.canonical`, as in ``bip``).
     verbose:
         Print SCIP's log.
     scip_params:
         Further SCIP parameters by name, e.g. ``{"separating/maxroundsroot": 20}``.
 
     ``info``: ``collapsed_rows``, ``blocks``, ``cuts``, ``separation_rounds``, ``nodes``,
-    ``presolve`` (what the presolve did), ``native_status``.
+    ``presolve`` (what the presolve did), ``symmetry_pairs`` (ordering rows added, None
+    without ``symmetry``), ``native_status``.
     """
 
     name = "bip-benders"
@@ -309,6 +312,15 @@ class BipBenders(Solver):
             start_placement = lift(np.flatnonzero(problem.mask(given)), dominator)
             if not reduced.is_feasible(start_placement):
                 start_placement = None
+        symmetries = None
+        if self.symmetry:
+            from camplan.problems.symmetry import find_symmetries
+
+            symmetries = find_symmetries(reduced)
+            if start_placement is not None:
+                # The start must satisfy the ordering rows below, or SCIP drops it: its image
+                # under the symmetries does, with the same value (as `bip` hands HiGHS).
+                start_placement = symmetries.canonical(start_placement)
         # The first master LP holds the cuts at y = 0 (the aggregated linking rows), at the
         # in-out core point and at the warm start, so that the root does not begin from a
         # bound of Σ W_B.
@@ -323,14 +335,15 @@ class BipBenders(Solver):
                     float(c) * y[i] for i, c in zip(cuts.indices[start:end],
                                                     cuts.data[start:end], strict=True)),
                     name=f"initial{index}_{b}")
-        if self.symmetry:
-            from camplan.problems.symmetry import ordering_pairs
-
-            for first, second in ordering_pairs(reduced):
+        if symmetries is not None:
+            for first, second in symmetries.pairs():
                 model.addCons(y[first] >= y[second], name=f"orbit_{first}_{second}")
         handler_class, progress_class = _handler_classes()
         handler = handler_class(blocks, y, theta)
         handler.core = _core_point(reduced)
+        # Cuts at the fractional LP point of every node (sepafreq 1), not only the root: on the
+        # ~10⁶-row hall, root-only separation ran 378 nodes in 600 s and moved the bound from
+        # the root's 8,028,625 to 8,026,417; separating everywhere, 69 nodes reached 7,993,214.
         model.includeConshdlr(handler, "camplan_benders", "combinatorial Benders cuts",
                               sepapriority=1_000_000, enfopriority=-1_000_000,
                               chckpriority=-1_000_000, sepafreq=1, propfreq=-1, eagerfreq=-1,
@@ -382,21 +395,27 @@ class BipBenders(Solver):
         remaining = clock.remaining()
         if remaining is not None:
             model.setParam("limits/time", remaining)
-        model.optimize()
+        failure = ""
+        try:
+            model.optimize()
+        except Exception as error:  # PySCIPOpt raises a bare Exception for a SCIP error
+            # e.g. "unresolved numerical troubles in LP" deep in the tree (seen on the ~10⁶-row
+            # hall with separating/maxrounds 1): the incumbent and the bound of the nodes
+            # solved so far are still SCIP's, so they are returned (`stop_outcome`).
+            failure = f"SCIP stopped with an error: {error}"
         if self.verbose:
             model.printStatistics()
 
-        native = model.getStatus()
-        status = self.status_map.get(native, "error")
+        native = "error" if failure else model.getStatus()
         chosen = None
         if model.getNSols():
             best = model.getBestSol()
             chosen = np.flatnonzero([model.getSolVal(best, v) > 0.5 for v in y])
-        bound = (float(model.getDualbound()) if status in ("optimal", "time_limit", "interrupted")
-                 else None)
+        status, bound = stop_outcome(self.status_map.get(native, "error"), chosen is not None,
+                                     float(model.getDualbound()))
         if bound is not None and not np.isfinite(bound):
             bound = None
-        message = ""
+        message = failure
         if chosen is None and status in ("time_limit", "interrupted"):
             fallback = start_placement if start_placement is not None \
                 else round_and_repair(problem)
@@ -418,6 +437,7 @@ class BipBenders(Solver):
             "warm_start_objective": None if start_placement is None
             else problem.objective(start_placement),
             "presolve": "off" if report is None else report.summary(),
+            "symmetry_pairs": None if symmetries is None else len(symmetries.pairs()),
         }
         return self.finish(problem, clock, chosen, status, bound, progress.rows, message, info)
 
