@@ -221,7 +221,8 @@ def _summary(summary: dict) -> str:
             f"{dense['occlusion_cpu']:.3f} s of occlusion queries (goal ≤ 3×), and "
             f"{dense['cpu_seconds'] / ISSUE_OCCLUSION_SECONDS:.2f}× the "
             f"{ISSUE_OCCLUSION_SECONDS} s the Embree queries took in the issue's measurement "
-            "(the queries have since become faster, so the ratio's denominator moved): the "
+            f"(≤ 3× there is ≤ {3 * ISSUE_OCCLUSION_SECONDS:.2f} s; the queries have since "
+            "become faster, so the ratio's denominator moved): the "
             f"kernel takes {dense['kernel_cpu']:.3f} s and the calling thread (context, plan, "
             f"CSR assembly) {dense['caller_cpu']:.3f} s; {dense['system_cpu']:.2f} s of the "
             "whole were system time.")
