@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from _report import markdown_table
 
 
@@ -192,15 +193,9 @@ def big_table(big: dict) -> str:
             + markdown_table(["quantity", "value"], rows))
 
 
-def _median(values: list[float]) -> float:
-    ordered = sorted(values)
-    middle = len(ordered) // 2
-    return ordered[middle] if len(ordered) % 2 else (ordered[middle - 1] + ordered[middle]) / 2
-
-
 def speedup_table(largest: dict) -> tuple[str, dict]:
     """Turn by turn at the largest size: wall seconds, kernel CPU seconds and speed-ups, raw
-    and divided by the machine's speed in that run (see ``SPEEDUP_TEXT``); with the medians
+    and divided by the machine's speed in that run (see `speedup_text`); with the medians
     over the turns (``medians``: raw and normalised 2-thread speed-up, the control's, and the
     Dask overheads over 2 threads)."""
     one, two, pair = largest["threads-1"], largest["threads-2"], largest["pair-1"]
@@ -230,7 +225,7 @@ def speedup_table(largest: dict) -> tuple[str, dict]:
                      f"{values['pair']:.2f}× / {values['pair_norm']:.2f}×",
                      f"{values['dask'] * 100:+.0f} % / {values['dask_norm'] * 100:+.0f} %",
                      f"{values['shards_norm'] * 100:+.0f} %"])
-    medians = {key: _median(values) for key, values in columns.items()}
+    medians = {key: float(np.median(values)) for key, values in columns.items()}
     rows.append(["median", "", "", "", "", "", "", "",
                  f"{medians['raw']:.2f}× / {medians['norm']:.2f}×",
                  f"{medians['pair']:.2f}× / {medians['pair_norm']:.2f}×",
@@ -247,17 +242,22 @@ def speedup_table(largest: dict) -> tuple[str, dict]:
     return table, medians
 
 
-SPEEDUP_TEXT = (
-    "Wall times of one mode spread by up to 1.7× between consecutive runs on this virtual "
-    "machine, idle or not, and the fused kernel's CPU seconds spread with them, although "
-    "every run's kernel does the same work (the same candidates × positions, on any tiling): "
-    "the host lends each virtual core more or less of a physical one from run to run. So a "
-    "wall-time ratio of two runs measures the host as much as the build. Each run's *pace*, "
-    "its wall seconds per kernel CPU second, divides that out: *normalised* speed-up = pace "
-    "of the 1-thread run ÷ pace of the 2-thread run of the same turn (the kernel CPU of a "
-    "2-way run counts both threads). What it does not see is a slowdown the two threads cause "
-    "each other (shared cache or memory bandwidth): that is what the *control* measures — two "
-    "independent 1-thread builds started at once, sharing nothing but the machine. Its raw "
-    "speed-up (twice the 1-thread wall time over the later build's) is the most any 2-way "
-    "build could get from the machine in that turn, and its kernel CPU per build against the "
-    "1-thread run's shows what running two at once costs the kernel itself.")
+def speedup_text(largest: dict) -> str:
+    """What the turn-by-turn table measures, with this run's spread of the 1-thread builds."""
+    walls, kernels = largest["threads-1"]["walls"], largest["threads-1"]["kernels"]
+    return (
+        f"The 1-thread builds of this run took {min(walls):.2f}–{max(walls):.2f} s "
+        f"({max(walls) / min(walls):.2f}× apart) and their fused kernel "
+        f"{min(kernels):.2f}–{max(kernels):.2f} CPU s ({max(kernels) / min(kernels):.2f}× "
+        "apart), although every run's kernel does the same work (the same candidates × "
+        "positions, on any tiling): on this virtual machine the host lends each virtual core "
+        "more or less of a physical one from run to run, idle or not. So a wall-time ratio of "
+        "two runs measures the host as much as the build. Each run's *pace*, its wall seconds "
+        "per kernel CPU second, divides that out: *normalised* speed-up = pace of the 1-thread "
+        "run ÷ pace of the 2-thread run of the same turn (the kernel CPU of a 2-way run counts "
+        "both threads). What it does not see is a slowdown the two threads cause each other "
+        "(shared cache or memory bandwidth): that is what the *control* measures — two "
+        "independent 1-thread builds started at once, sharing nothing but the machine. Its raw "
+        "speed-up (twice the 1-thread wall time over the later build's) is the most any 2-way "
+        "build could get from the machine in that turn, and its kernel CPU per build against "
+        "the 1-thread run's shows what running two at once costs the kernel itself.")

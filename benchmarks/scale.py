@@ -42,13 +42,13 @@ from pathlib import Path
 from _report import ENVIRONMENTS, markdown_table, write_result
 from _scale_report import (
     SOLVER_TEXT,
-    SPEEDUP_TEXT,
     big_table,
     dask_table,
     extrapolation,
     phase_table,
     solver_table,
     speedup_table,
+    speedup_text,
 )
 
 #: Per-worker memory limit of the out-of-core run.
@@ -426,7 +426,7 @@ def main() -> None:
         + "). Worker peak memory of the sharded path across the sizes: "
         + ", ".join(f"{p:.0f} MB" for p in shard_peaks) + ".",
         "## Speed-up turn by turn, and the machine's own (largest district)",
-        SPEEDUP_TEXT,
+        speedup_text(largest),
         speedup,
         f"Medians over the {args.runs} turns: 2 threads {medians['raw']:.2f}× raw, "
         f"{medians['norm']:.2f}× normalised (goal ≥ 1.8×); the control, two independent "
