@@ -166,8 +166,7 @@ def environment_table(environment: str, bip: dict, rows: dict[str, dict]) -> lis
     if proven:
         gap_note = ""
     else:
-        gap = (bip["bound"] - optimum) / optimum
-        gap_note = (f" (time limit: not proven, bound {bip['bound']:.0f}, gap {gap:.1%}; "
+        gap_note = (f" (time limit: not proven, bound {bip['bound']:.0f}, gap {bip['gap']:.1%}; "
                     "ratios below are to this incumbent)")
         lines[2] = lines[2].replace("worst / BIP", "worst / BIP incumbent")
     lines.append(f"| bip (exact path above) | {optimum:.0f}{gap_note} | 100% | "
@@ -187,11 +186,10 @@ def environment_table(environment: str, bip: dict, rows: dict[str, dict]) -> lis
 
 
 def bound_cell(bip: dict) -> str:
-    """'proven' or the bound and gap of a BIP stopped by its time limit."""
+    """'proven' or the bound and gap (the solver's own) of a BIP stopped by its time limit."""
     if bip["status"] == "optimal":
         return "proven"
-    gap = (bip["bound"] - bip["objective"]) / bip["objective"]
-    return f"{bip['status']}: bound {bip['bound']:.0f}, gap {gap:.1%}"
+    return f"{bip['status']}: bound {bip['bound']:.0f}, gap {bip['gap']:.1%}"
 
 
 def square_table(bips: dict[int, dict], rows: dict[int, dict[str, dict]]) -> list[str]:
