@@ -51,9 +51,12 @@ def dask_table(threads: dict, dask: dict) -> str:
             ["mean task CPU s (tile work on the worker)", f"{p['tiles'] / tasks:.3f}"],
             ["task CPU s, all tasks", f"{p['tiles']:.3f}"],
             ["worker process CPU s during the build (both workers)", f"{dask['worker_cpu']:.3f}"],
-            ["context broadcast to both workers, timed apart (s)",
+            ["scene (mesh, candidates) broadcast to both workers, timed apart (s)",
              f"{dask['broadcast_seconds']:.3f}"],
-            ["context bytes", f"{dask['context_bytes'] / 1e6:.1f} MB"],
+            ["scene bytes / the targets' spans, all together (sent once each)",
+             f"{dask['scene_bytes'] / 1e6:.1f} MB / {dask['span_bytes'] / 1e6:.1f} MB"],
+            ["the whole context, pickled (what each worker would otherwise hold)",
+             f"{dask['context_bytes'] / 1e6:.1f} MB"],
             ["CSR assembly in the client (s)", f"{dask['assembly_seconds']:.3f}"],
             ["wall s: 2 Dask workers / 2 threads", f"{dask['seconds']:.2f} / "
              f"{threads['seconds']:.2f}"],
@@ -75,17 +78,19 @@ def extrapolation(largest: dict, dask: dict) -> str:
     # Dask's scatter(broadcast=True): client → scheduler → one worker, then replicate() in
     # rounds where each holder serves up to 2 more (branching factor 2): 1, 3, 9, … holders.
     # With 2 workers that is 3 link transfers; with W, 2 + 2·⌈log₃ W⌉ of them.
-    bandwidth = 3 * dask["context_bytes"] / dask["broadcast_seconds"]  # one link, B/s
-    per_target = dask["context_bytes"] / dask["targets"]  # mesh and candidates included
-    context_bytes = m * per_target
+    bandwidth = 3 * dask["scene_bytes"] / dask["broadcast_seconds"]  # one link, B/s
+    per_candidate = dask["scene_bytes"] / dask["candidates"]  # the mesh included
+    per_target = dask["span_bytes"] / dask["targets"]
+    scene_bytes, span_bytes = n * per_candidate, m * per_target
     hops = 2 + 2 * math.ceil(math.log(workers) / math.log(3))
-    broadcast = hops * context_bytes / bandwidth
+    broadcast = hops * scene_bytes / bandwidth
+    upload = span_bytes / bandwidth  # every span once, out of the client's one link
     returned = nonzeros * 4  # int32 rows; columns travel as one count per candidate
     back = returned / bandwidth
     assembly = dask["assembly_seconds"] / dask["nnz"] * nonzeros
     extra = max(dask["seconds"] - dask["broadcast_seconds"] - dask["assembly_seconds"]
                 - dask["phases"]["tiles"] / 2, 0.0) / max(dask["tiles"], 1)
-    core = max(compute, scheduling) + tasks / workers * extra
+    core = max(compute, scheduling, upload) + tasks / workers * extra
     rows = [["pairs N·M", f"{pairs:.3g}"],
             ["c: CPU s per pair (1 thread, largest city)", f"{per_pair:.3g}"],
             ["t: mean task CPU s (2 Dask workers, largest city)", f"{task_seconds:.3g}"],
@@ -94,21 +99,89 @@ def extrapolation(largest: dict, dask: dict) -> str:
             ["scheduler: tasks × 1 ms (s)", f"{scheduling:.4g}"],
             ["e: measured extra time per task here (wall − broadcast − assembly − task CPU/2) "
              "/ tasks (s)", f"{extra:.3g}"],
-            ["b: one link's effective bandwidth = 3 × context bytes / measured 2-worker "
+            ["b: one link's effective bandwidth = 3 × scene bytes / measured 2-worker "
              "broadcast (MB/s)",
              f"{bandwidth / 1e6:.0f}"],
-            [f"context per worker B = M × {per_target:.0f} B (measured per target, mesh and "
-             "candidates included)", f"{context_bytes / 1e9:.3g} GB"],
+            [f"scene per worker B = N × {per_candidate:.0f} B (measured per candidate, mesh "
+             "included)", f"{scene_bytes / 1e9:.3g} GB"],
             [f"broadcast (2 + 2·⌈log₃ W⌉)·B / b = {hops}·B / b (s)", f"{broadcast:.4g}"],
+            [f"targets' spans S = M × {per_target:.1f} B (measured per target), each sent "
+             "once: upload S / b (s)", f"{span_bytes / 1e9:.3g} GB / {upload:.4g}"],
             ["nonzeros at the measured density", f"{nonzeros:.3g}"],
             ["blocks returned (4 B per nonzero) / b (s)", f"{returned / 1e9:.3g} GB / "
              f"{back:.4g}"],
             ["CSR assembly in the client at the measured s per nonzero (s)", f"{assembly:.4g}"],
-            ["estimated wall ≈ broadcast + max(compute, scheduler) + tasks/W·e (s), shards",
+            ["estimated wall ≈ broadcast + max(compute, scheduler, upload) + tasks/W·e (s), "
+             "shards",
              f"{broadcast + core:.4g}"],
             ["… + blocks returned + assembly (s), in-memory CSR",
              f"{broadcast + core + back + assembly:.4g}"]]
     return markdown_table(["quantity", "value"], rows)
+
+
+def memory_table(runs: list[dict]) -> str:
+    """Worker peak memory of the sharded build against the number of targets (one scene)."""
+    rows = [[f"{r['spacing']:g}", r["targets"], f"{r['pairs']:.3g}",
+             " / ".join(f"{p:.0f}" for p in r["peak_mb"]), r["tiles"],
+             f"{r['span_bytes'] / 1e6:.1f}", f"{r['context_bytes'] / 1e6:.1f}",
+             f"{r['seconds']:.2f}", f"{r['load']:.1f}"] for r in runs]
+    return markdown_table(["target grid (m)", "targets", "pairs", "worker peak MB",
+                           "tasks", "spans sent (MB)", "whole context pickled (MB)",
+                           "wall s", "load avg before"], rows)
+
+
+def intro_text(runs: int) -> str:
+    """The paragraph before the sizes table (its tile sizes read from camplan)."""
+    from camplan.visibility.build import DASK_TILE_WORK as dask_tile_work
+    from camplan.visibility.build import TILE_WORK as tile_work
+    from camplan.visibility.cluster import IN_FLIGHT_PER_WORKER as in_flight
+    from camplan.visibility.tiles import TASK_SPAN_SAMPLES as task_span
+
+    return (
+        "Districts from `environments/make_city.py` (seed 0). Each run is a fresh process; "
+        f"every mode runs {runs} times, the modes of a district taking turns, and the "
+        "table shows the best run (minimum wall seconds: its pairs/s, speed-up, memory, bytes, "
+        "tiles and CPU) beside every run's wall seconds and the load average before each. "
+        "The Dask runs start a 2-worker `LocalCluster` (processes, one thread each), warm the "
+        "workers' kernels on a two-candidate matrix, then time the build. Peak MB is the "
+        "process's peak resident memory (threads) or each worker's, reset before the timed "
+        "build (Dask); MB moved is what the client sent — the scene (mesh and candidates) "
+        "to both workers, each task's span of the targets once — plus the sparse blocks "
+        "returned (0 blocks with shards). Tiles are sized by estimated work (target "
+        f"samples within the candidates' depth of field): about 2^{tile_work.bit_length() - 1} "
+        f"samples on threads, 2^{dask_tile_work.bit_length() - 1} per Dask task (at least "
+        "four tiles per worker). On Dask a tile column spans about "
+        f"2^{task_span.bit_length() - 1} target samples at most; the spans go one after "
+        "another (largest estimated work first, and each span's tasks largest first), at "
+        f"most {in_flight} tasks per worker out at once, each span released once its tasks "
+        "are done, so a worker holds about one span of the targets; a span travels with "
+        "each per-sample target field once per position where every position repeats it. "
+        "*Mean tile CPU s* is the tiles' own CPU time over their number. *Same* "
+        "compares the best run's CSR with the best 1-thread run's bit for bit. The machine "
+        "is shared: a loaded machine slows the 2-way runs most. The *control* runs two "
+        "1-thread builds in two processes at once (its wall time: the later one's; its "
+        "pairs/s and speed-up count both builds' work): see the section after the table.")
+
+
+#: The prose after the extrapolation table.
+EXTRAPOLATION_TEXT = (
+    "The formula assumes the cost per pair measured here carries over. The kernel skips "
+    "runs of 32 target positions whose bounding box lies beyond a candidate's depth of "
+    "field or outside its field of view, so c already includes that culling at the "
+    "largest district measured; a larger "
+    "district has a larger share of far pairs (lower c, lower density), which makes the "
+    "compute and nonzero figures upper estimates. The broadcast and the blocks' return "
+    "are priced at the broadcast's effective bandwidth measured here over loopback "
+    "(serialisation on both ends included; a real network may not reach it), with the "
+    "rounds of Dask's broadcast: the client hands the scene to "
+    "the scheduler, which gives it to one worker and then replicates it with a branching "
+    "factor of 2, so every round triples the holders. e is what the 2-worker build spent "
+    "beyond compute, broadcast and assembly, per task; on a loaded machine it also holds "
+    "the time the workers waited for a core. The targets are not broadcast: each span "
+    "leaves the client once, so their upload is priced at one link's bandwidth and "
+    "overlaps the compute (the estimate takes the larger of the two). The CSR assembly is "
+    "priced at its measured seconds per nonzero on this client (its threads); with shards "
+    "it is not needed.")
 
 
 def solver_table(runs: dict) -> str:

@@ -7,9 +7,11 @@ thread each) returning sparse blocks, the same cluster writing shards (each work
 tile's block at a time), and a control: two 1-thread builds in two processes at once, the
 machine's own 2-way throughput at that moment. Reported per mode, from its best run (minimum
 wall seconds): wall seconds, pairs per second, peak resident memory of the process (threads) or
-of each worker (Dask; Python, numba and Embree included), bytes moved (the context broadcast to
-each worker plus the blocks returned), and whether the matrix equals the 1-thread one bit for
-bit; beside them every run's wall seconds and the load average before it: the machine is shared.
+of each worker (Dask; Python, numba and Embree included), bytes moved (the scene broadcast to
+each worker, the targets' spans sent once, the blocks returned), and whether the matrix equals
+the 1-thread one bit for bit; beside them every run's wall seconds and the load average before
+it: the machine is shared. The largest district's scene is then built with a coarser and a
+finer target grid (sharded Dask): worker memory against the number of targets alone.
 
 The single-thread build's CPU seconds per phase (BuildStats: the fused kernel, the occlusion
 queries, the rest of the tiles, the calling thread) give the serial fraction; the Dask build's
@@ -41,10 +43,13 @@ from pathlib import Path
 
 from _report import ENVIRONMENTS, markdown_table, write_result
 from _scale_report import (
+    EXTRAPOLATION_TEXT,
     SOLVER_TEXT,
     big_table,
     dask_table,
     extrapolation,
+    intro_text,
+    memory_table,
     phase_table,
     solver_table,
     speedup_table,
@@ -108,7 +113,8 @@ def run_one(study_path: str, mode: str, solve: bool = False) -> dict:
         client.wait_for_workers(2)
         shard_dir = Path(scratch) / "shards" if mode.endswith("shards") else None
         _warm_workers(client, env, cands, targets)
-        broadcast = _broadcast_seconds(client, context)
+        broadcast = _broadcast_seconds(client, context.scene())
+        client.run(_reset_peak)  # the broadcast's copy is not the build's
         cpu_before = client.run(_cpu_seconds)
         started = time.perf_counter()
         vm = visibility_matrix(env, cands, targets, progress=False, client=client,
@@ -121,9 +127,11 @@ def run_one(study_path: str, mode: str, solve: bool = False) -> dict:
                    assembly_seconds=vm.stats.assembly_seconds)
         if shard_dir is not None:
             vm = vm.to_visibility()
-        context_bytes = len(pickle.dumps(context))
+        scene_bytes = len(pickle.dumps(context.scene()))
         out.update(seconds=seconds, cpu=None, peak_mb=peaks, tiles=vm.stats.chunks,
-                   context_bytes=context_bytes, moved=2 * context_bytes + vm.stats.bytes_returned,
+                   scene_bytes=scene_bytes, span_bytes=vm.stats.bytes_sent - 2 * scene_bytes,
+                   context_bytes=len(pickle.dumps(context)),
+                   moved=vm.stats.bytes_sent + vm.stats.bytes_returned,
                    nnz=vm.matrix.nnz, digest=_digest(vm.matrix))
     return out
 
@@ -234,7 +242,7 @@ def _warm_here(env, cands, targets) -> None:
     from camplan.visibility.tiles import BuildContext, Tile, run_tile
 
     context = BuildContext(env.mesh, cands, targets, "embree", 1e-3, "binary")
-    run_tile(context, Tile(0, len(cands), 0, len(context.centres)))
+    run_tile(BuildContext.join(context.scene(), context.span(0, 1)), Tile(0, len(cands), 0, 1))
 
 
 def _phases(stats) -> dict:
@@ -244,11 +252,11 @@ def _phases(stats) -> dict:
             "assembly_seconds": stats.assembly_seconds}
 
 
-def _broadcast_seconds(client, context) -> float:
-    """Wall seconds to scatter ``context`` to every worker once (as the build does), timed
-    apart from the build; the copy is released again."""
+def _broadcast_seconds(client, scene) -> float:
+    """Wall seconds to scatter the context's ``scene`` to every worker once (as the build
+    does), timed apart from the build; the copy is released again."""
     started = time.perf_counter()
-    shared = client.scatter(context, broadcast=True, hash=False)
+    shared = client.scatter(scene, broadcast=True, hash=False)
     client.replicate([shared])  # returns once every worker holds it
     seconds = time.perf_counter() - started
     client.cancel(shared)
@@ -305,6 +313,28 @@ def _run_pair(study_path: Path) -> dict:
     return result
 
 
+#: Target grids (m) of the memory runs: the largest district's scene with 1/4 to 4 times its
+#: targets (its own grid is 2 m).
+MEMORY_SPACINGS = (4.0, 2.0, 1.0)
+
+
+def measure_memory(study_path: Path, spacings=MEMORY_SPACINGS) -> list[dict]:
+    """The sharded Dask build of ``study_path``'s scene (its mesh and candidates) with the
+    targets on each grid of ``spacings``, one fresh-process run each: worker peak memory
+    against the number of targets at a fixed scene."""
+    import yaml
+
+    runs = []
+    for spacing in spacings:
+        study = yaml.safe_load(study_path.read_text())
+        study["targets"]["sampling"]["spacing"] = spacing
+        variant = study_path.with_name(f"{study_path.stem}_grid{spacing:g}.yaml")
+        variant.write_text(yaml.safe_dump(study, sort_keys=False))
+        runs.append(dict(_run(["--one", str(variant), "dask-2-shards"]), spacing=spacing))
+        print("memory", spacing, runs[-1]["peak_mb"], flush=True)
+    return runs
+
+
 def measure_size(study_path: Path, solve: bool = False, runs: int = RUNS) -> dict:
     """Every mode of :data:`MODES` on one district, ``runs`` fresh-process runs each, the
     modes taking turns (so a spell of load falls on all of them alike); per mode the best
@@ -329,12 +359,6 @@ def measure_size(study_path: Path, solve: bool = False, runs: int = RUNS) -> dic
         if "solvers" in results[0]:
             best[mode]["solvers"] = results[0]["solvers"]
     return best
-
-
-def _tile_sizes() -> tuple[int, int]:
-    from camplan.visibility.build import DASK_TILE_WORK, TILE_WORK
-
-    return TILE_WORK, DASK_TILE_WORK
 
 
 def main() -> None:
@@ -383,6 +407,7 @@ def main() -> None:
                              f"{r['phases']['tiles'] / max(r.get('work', 1) * r['tiles'], 1):.3f}",
                              r["digest"] == base["digest"]])
                 print(rows[-1], flush=True)
+        memory = measure_memory(path)  # the largest district's
         dense = _run(["--dense"])
         print("dense solvers done", flush=True)
         big = None
@@ -392,28 +417,9 @@ def main() -> None:
     largest = by_size[sizes[-1]]
     threads, dask = largest["threads-2"]["seconds"], largest["dask-2"]["seconds"]
     shard_peaks = [max(by_size[b]["dask-2-shards"]["peak_mb"]) for b in sizes]
-    tile_work, dask_tile_work = _tile_sizes()
     speedup, medians = speedup_table(largest)
     body = "\n\n".join([
-        "Districts from `environments/make_city.py` (seed 0). Each run is a fresh process; "
-        f"every mode runs {args.runs} times, the modes of a district taking turns, and the "
-        "table shows the best run (minimum wall seconds: its pairs/s, speed-up, memory, bytes, "
-        "tiles and CPU) beside every run's wall seconds and the load average before each. "
-        "The Dask runs start a 2-worker `LocalCluster` (processes, one thread each), warm the "
-        "workers' kernels on a two-candidate matrix, then time the build. Peak MB is the "
-        "process's peak resident memory (threads) or each worker's, reset before the timed "
-        "build (Dask); MB moved is the context broadcast to both workers plus the sparse "
-        "blocks returned (0 blocks with shards). Tiles are sized by estimated work (target "
-        f"samples within the candidates' depth of field): about 2^{tile_work.bit_length() - 1} "
-        f"samples on threads, 2^{dask_tile_work.bit_length() - 1} per Dask task (at least "
-        "four tiles per worker; Dask tasks are submitted largest estimated work first), and "
-        "the context travels with each per-sample target field once per position where "
-        "every position repeats it; *mean tile CPU s* is the tiles' own CPU time over their "
-        "number. *Same* "
-        "compares the best run's CSR with the best 1-thread run's bit for bit. The machine "
-        "is shared: a loaded machine slows the 2-way runs most. The *control* runs two "
-        "1-thread builds in two processes at once (its wall time: the later one's; its "
-        "pairs/s and speed-up count both builds' work): see the section after the table.",
+        intro_text(args.runs),
         markdown_table(["district", "candidates", "targets", "pairs", "mode",
                         "load avg before each run", "wall s, each run", "wall s (best)",
                         "pairs/s", "speed-up vs 1 thread", "peak MB",
@@ -424,7 +430,16 @@ def main() -> None:
         + ", ".join(f"{(d / t - 1) * 100:+.0f} %" for d, t in zip(
             largest["dask-2"]["walls"], largest["threads-2"]["walls"], strict=True))
         + "). Worker peak memory of the sharded path across the sizes: "
-        + ", ".join(f"{p:.0f} MB" for p in shard_peaks) + ".",
+        + ", ".join(f"{p:.0f} MB" for p in shard_peaks) + " (the scene grows with the "
+        "district: see the next section for the targets alone).",
+        f"## Worker memory against the number of targets ({sizes[-1]}×{sizes[-1]} district, "
+        "sharded Dask build)",
+        "The largest district's scene (its mesh and candidates) with its targets on a coarser "
+        "and a finer grid: only the number of targets changes. One fresh-process run each, "
+        "peak resident memory of each worker reset after the warm-up and the timed scene "
+        "broadcast, as above. *Whole context pickled* is what each worker would hold if the "
+        "targets were broadcast with the scene.",
+        memory_table(memory),
         "## Speed-up turn by turn, and the machine's own (largest district)",
         speedup_text(largest),
         speedup,
@@ -438,9 +453,10 @@ def main() -> None:
         phase_table(largest["threads-1"]),
         "## Where the Dask build's time goes (largest district)",
         dask_table(largest["threads-2"], largest["dask-2"]),
-        "The broadcast is timed on its own (a scatter of the same context to both workers) "
+        "The broadcast is timed on its own (a scatter of the same scene to both workers) "
         "before the build, which then broadcasts it again. Worker CPU beyond the tasks' CPU is "
-        "Dask's own work (unpickling the context, serialising blocks, heartbeats); on a loaded "
+        "Dask's own work (unpickling the scene and spans, serialising blocks, heartbeats); on a "
+        "loaded "
         "machine the wall times of both workers stretch most.",
         f"## Stochastic greedy against lazy greedy: the {solver_blocks}×{solver_blocks} "
         "district and dense room10",
@@ -455,22 +471,7 @@ def main() -> None:
                                   big_table(big)]),
         "## Extrapolation to 10^5 candidates × 10^7 targets on 100 workers",
         extrapolation(largest["threads-1"], largest["dask-2"]),
-        "The formula assumes the cost per pair measured here carries over. The kernel skips "
-        "runs of 32 target positions whose bounding box lies beyond a candidate's depth of "
-        "field or outside its field of view, so c already includes that culling at the "
-        "largest district measured; a larger "
-        "district has a larger share of far pairs (lower c, lower density), which makes the "
-        "compute and nonzero figures upper estimates. The broadcast and the blocks' return "
-        "are priced at the broadcast's effective bandwidth measured here over loopback "
-        "(serialisation on both ends included; a real network may not reach it), with the "
-        "rounds of Dask's broadcast: the client hands the context to "
-        "the scheduler, which gives it to one worker and then replicates it with a branching "
-        "factor of 2, so every round triples the holders. e is what the 2-worker build spent "
-        "beyond compute, broadcast and assembly, per task; on a loaded machine it also holds "
-        "the time the workers waited for a core. Every worker receives the whole context "
-        "(all targets): splitting targets per tile is not implemented. The CSR assembly is "
-        "priced at its measured seconds per nonzero on this client (its threads); with shards "
-        "it is not needed.",
+        EXTRAPOLATION_TEXT,
     ])
     write_result("scale.md", "Scale benchmark: threads and Dask on the city generator", body,
                  __file__)

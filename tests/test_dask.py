@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +63,59 @@ def test_sharded_matrix_on_the_cluster_equals_serial_and_greedy_solves_it(
     expected = solve(study.problem(serial), "greedy", seed=0)
     np.testing.assert_array_equal(fixed.chosen, expected.chosen)
     assert fixed.objective == expected.objective
+
+
+def _contexts_held(dask_worker) -> int:
+    from camplan.visibility.tiles import BuildContext
+
+    return sum(isinstance(value, BuildContext) for value in dask_worker.data.values())
+
+
+@pytest.mark.parametrize("sharded", [False, True])
+def test_tasks_carry_one_span_of_the_targets_and_release_it(client, study, serial, tmp_path,
+                                                            monkeypatch, sharded):
+    """With spans of about 500 target samples, every task's context is the scene and its
+    span alone, the span is scattered when its first task is submitted and released after
+    its last, span after span: the matrix is the serial one, and no context stays behind on
+    the workers."""
+    from camplan.visibility import build, cluster
+    from camplan.visibility.tiles import BuildContext
+
+    monkeypatch.setattr(build, "TASK_SPAN_SAMPLES", 500)
+    sent, live, most_live = [], set(), [0]
+    scatter, cancel = client.scatter, client.cancel
+
+    def spy_scatter(data, **options):
+        future = scatter(data, **options)
+        if isinstance(data, BuildContext) and data.part == "targets":
+            sent.append(len(data.targets))
+            live.add(future.key)
+            most_live[0] = max(most_live[0], len(live))
+        return future
+
+    def spy_cancel(futures, **options):
+        for future in futures if isinstance(futures, list) else [futures]:
+            live.discard(future.key)
+        return cancel(futures, **options)
+
+    monkeypatch.setattr(client, "scatter", spy_scatter)
+    monkeypatch.setattr(client, "cancel", spy_cancel)
+    shard_dir = tmp_path / "shards" if sharded else None
+    vm = study.visibility(backend="embree", progress=False, client=client, shard_dir=shard_dir)
+    monkeypatch.undo()
+    if sharded:
+        vm = vm.to_visibility()
+    assert_same(vm.matrix, serial.matrix)
+    per_position = np.diff(study.targets.position_offsets).max()  # spans end at a position
+    assert len(sent) > 5 and max(sent) < 500 + per_position
+    assert sum(sent) == len(study.targets)
+    assert not live  # each span released once its tasks were done
+    assert most_live[0] <= 1 + cluster.IN_FLIGHT_PER_WORKER * 2  # span by span, not all at once
+    # releasing is a message to the scheduler, which then tells the workers: wait for it
+    deadline = time.monotonic() + 120
+    while sum(client.run(_contexts_held).values()) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert sum(client.run(_contexts_held).values()) == 0
 
 
 def test_greedy_from_a_cluster_matrix_equals_serial(client, study, serial):

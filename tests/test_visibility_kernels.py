@@ -3,6 +3,7 @@ study, on threads, on any tiling, and on pairs that sit exactly on a threshold."
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -236,6 +237,45 @@ def test_scratch_buffers_too_small_for_a_tile_resume_and_grow(monkeypatch):
     assert tiles._SCRATCH.buffers[0].size > 8
     assert_identical(small.matrix, serial.matrix)
     assert small.stats.segments_cast == serial.stats.segments_cast
+
+
+@pytest.mark.parametrize("values", ["binary", "density"])
+def test_a_span_of_the_targets_joined_to_the_scene_gives_the_same_blocks(study, values):
+    """What a Dask task runs on — the scene and one span of the targets, each pickled apart,
+    joined on the worker — gives each tile the block of the whole context, bit for bit, in
+    global numbering; the span travels without the mesh and cameras, the scene without the
+    targets."""
+    import pickle
+
+    from camplan.visibility.tiles import BuildContext, Tile, run_tile
+
+    context = BuildContext(study.environment.mesh, study.candidates, study.targets, "embree",
+                           1e-3, values)
+    n_positions, n = len(context.centres), len(study.candidates)
+    cuts = np.unique(np.random.default_rng(0).integers(1, n_positions, 3))  # not BOX-aligned
+    scene_wire = pickle.dumps(context.scene())
+    scene = pickle.loads(scene_wire)
+    assert not hasattr(scene, "targets") and len(scene_wire) < len(pickle.dumps(context))
+    edges, seen = [0, *cuts.tolist(), n_positions], 0
+    for p0, p1 in itertools.pairwise(edges):
+        span = context.span(p0, p1)
+        span_wire = pickle.dumps(span)
+        arrived = pickle.loads(span_wire)
+        assert not hasattr(arrived, "cameras") and not hasattr(arrived, "mesh")
+        assert len(arrived.targets) == context.offsets[p1] - context.offsets[p0]
+        joined = BuildContext.join(scene, arrived)
+        for tile in (Tile(0, n, p0, p1), Tile(n // 3, n, p0, p1)):
+            ours, whole = run_tile(joined, tile), run_tile(context, tile)
+            assert ours.tile == tile and ours.nnz == whole.nnz
+            seen += ours.nnz
+            for name in ("rows", "cols", "data"):
+                a, b = getattr(ours, name), getattr(whole, name)
+                assert (a is None) == (b is None)
+                if a is not None:
+                    assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+        with pytest.raises(ValueError, match="outside"):
+            run_tile(joined, Tile(0, n, max(p0 - 1, 0), p1 + 1))
+    assert seen > 0
 
 
 def test_context_and_blocks_travel_compactly_and_arrive_equal():

@@ -30,6 +30,7 @@ from camplan.visibility.shards import ShardedMatrix, write_manifest, write_tile
 from camplan.visibility.tiles import (
     DEFAULT_TILE_PAIRS,
     MAX_TILES,
+    TASK_SPAN_SAMPLES,
     BuildContext,
     Tile,
     TileResult,
@@ -71,7 +72,8 @@ def _plan(context: BuildContext, n: int, m: int, workers: int, on_cluster: bool,
                                 for t in tiles], dtype=float)
     if n == 0 or m == 0:
         return [], np.zeros(0)
-    work, spans = estimate_work(context, 1 if on_cluster else workers)
+    work, spans = (estimate_work(context, 1, TASK_SPAN_SAMPLES) if on_cluster
+                   else estimate_work(context, workers))
     total = float(work.sum())
     per_tile = min(DASK_TILE_WORK if on_cluster else TILE_WORK,
                    max(MIN_TILE_WORK, total / (4 * workers)))
@@ -82,6 +84,18 @@ def _plan(context: BuildContext, n: int, m: int, workers: int, on_cluster: bool,
     lo, hi, column = (np.array(v, dtype=np.int64) for v in zip(
         *[(t.cam_lo, t.cam_hi, span_of[t.pos_lo, t.pos_hi]) for t in tiles], strict=True))
     return tiles, prefix[hi, column] - prefix[lo, column]
+
+
+def _span_by_span(tiles: list[Tile], estimate: np.ndarray) -> np.ndarray:
+    """Indices of ``tiles`` for Dask: the spans of positions one after another, largest
+    estimated work first, and each span's tiles largest first (longest-processing-time
+    order: the last tasks to start are the smallest, so the workers finish close together),
+    so a span's targets are released from the workers before the next span's arrive."""
+    spans = np.array([(t.pos_lo, t.pos_hi) for t in tiles], dtype=np.int64).reshape(-1, 2)
+    _, span_of = np.unique(spans, axis=0, return_inverse=True)
+    span_of = span_of.reshape(-1)
+    span_work = np.bincount(span_of, weights=estimate)
+    return np.lexsort((-estimate, span_of, -span_work[span_of]))
 
 
 def _caller_cpu(started: float, stats: BuildStats, tiles_here: bool) -> float:
@@ -196,10 +210,8 @@ def visibility_matrix(
             return run_tile(context, tile)
     tiles_here = False
     if client is not None:
-        # largest estimated work first (longest-processing-time order): the last tasks to
-        # start are the smallest, so the workers finish close together
-        order = np.argsort(-estimate, kind="stable")
-        results = run_on_client(client, context, tiles, directory, order, shared)
+        results = run_on_client(client, context, tiles, directory,
+                                _span_by_span(tiles, estimate), shared, stats)
         stats.workers = workers
     elif workers == 1 or len(tiles) < 2:
         results, stats.workers, tiles_here = _serial(run, tiles), 1, True

@@ -2,13 +2,17 @@
 
 camplan grows no scheduler of its own: a ``dask.distributed.Client`` — of a ``LocalCluster``,
 an existing scheduler, dask-jobqueue or the Dask Kubernetes operator — runs the same tiles a
-thread pool would. The :class:`~.tiles.BuildContext` (mesh, candidates, targets) is scattered
-to every worker once; each worker builds its occlusion backend once (a cache keyed by the
-context's hash) and returns sparse blocks, or writes them as shards.
+thread pool would. The :class:`~.tiles.BuildContext`'s scene (mesh, candidates) is scattered
+to every worker once, each task's span of the targets with the task; each worker builds its
+occlusion backend once (a cache keyed by the context's hash) and returns sparse blocks, or
+writes them as shards.
 """
 
 from __future__ import annotations
 
+import itertools
+import pickle
+from collections import Counter
 from collections.abc import Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
@@ -16,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from camplan import interrupt
+from camplan.visibility.matrix import BuildStats
 from camplan.visibility.tiles import BuildContext, Tile, TileResult, run_tile
 
 
@@ -67,8 +72,9 @@ def _probe_tcp(address: str, timeout: float = 5.0) -> None:
         pass
 
 
-def _remote_tile(tile: Tile, index: int, context: BuildContext,
+def _remote_tile(tile: Tile, index: int, scene: BuildContext, targets: BuildContext,
                  directory: str | None) -> TileResult:
+    context = BuildContext.join(scene, targets)
     if directory is None:
         return run_tile(context, tile)
     from camplan.visibility.shards import write_tile
@@ -77,39 +83,74 @@ def _remote_tile(tile: Tile, index: int, context: BuildContext,
 
 
 def broadcast(client: Any, context: BuildContext) -> Future:
-    """Start scattering ``context`` to every worker of ``client``'s cluster (once per
-    worker) on a background thread, so the caller can plan the tiles meanwhile; the
-    returned future gives the Dask future of the scattered context."""
+    """Start scattering the :meth:`~.tiles.BuildContext.scene` of ``context`` (mesh,
+    cameras) to every worker of ``client``'s cluster (once per worker) on a background
+    thread, so the caller can plan the tiles meanwhile; the returned future gives the Dask
+    future of the scattered scene."""
     pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="camplan-broadcast")
     try:
-        return pool.submit(client.scatter, context, broadcast=True, hash=False)
+        return pool.submit(client.scatter, context.scene(), broadcast=True, hash=False)
     finally:
         pool.shutdown(wait=False)  # the thread ends with the scatter
+
+
+#: Tasks each worker has been handed and not yet returned: one running, one waiting, so no
+#: worker idles while the client hears of a finished task and submits the next.
+IN_FLIGHT_PER_WORKER = 2
 
 
 def run_on_client(client: Any, context: BuildContext, tiles: list[Tile],
                   directory: Path | None = None,
                   order: Sequence[int] | None = None,
-                  shared: Future | None = None) -> Iterator[TileResult]:
+                  shared: Future | None = None,
+                  stats: BuildStats | None = None) -> Iterator[TileResult]:
     """Tiles as tasks on ``client``'s cluster, submitted in ``order`` (indices into
-    ``tiles``; Dask starts tasks of one submission first come, first served), results as
-    they complete (any order: the assembly does not depend on it). ``shared``: the
-    context's :func:`broadcast`, if already started. Shard files are numbered by the tile's
-    index in ``tiles``. A stop request cancels the tasks not yet done."""
+    ``tiles``), results as they complete (any order: the assembly does not depend on it).
+
+    ``shared``: the context's :func:`broadcast`, if already started. Each span of positions
+    (a tile column) is scattered as the context's :meth:`~.tiles.BuildContext.span` when its
+    first task is submitted and released when its last task is done, and only
+    :data:`IN_FLIGHT_PER_WORKER` tasks per worker are out at once (Dask fetches a task's
+    data when the task is assigned): with ``order`` span by span, a worker holds the targets
+    of about one span, not all of them. Shard files are numbered by the tile's index in
+    ``tiles``. ``stats.bytes_sent`` (if given) counts the pickled bytes the client sends: the
+    scene once per worker, each span once. A stop request cancels the tasks not yet done."""
     from dask.distributed import as_completed
 
-    shared = (broadcast(client, context) if shared is None else shared).result()
+    scene = (broadcast(client, context) if shared is None else shared).result()
     if not tiles:
-        client.cancel(shared)
+        client.cancel(scene)
         return
     order = list(range(len(tiles))) if order is None else [int(i) for i in order]
-    futures = client.map(_remote_tile, [tiles[i] for i in order], order, context=shared,
-                         directory=None if directory is None else str(directory), pure=False)
+    left = Counter((tiles[i].pos_lo, tiles[i].pos_hi) for i in order)  # tasks per span
+    spans: dict[tuple[int, int], Any] = {}  # span → its scattered targets
+    workers = max(1, len(client.scheduler_info().get("workers", {})))
+    waiting, running = iter(order), as_completed(with_results=True)
+    if stats is not None:
+        stats.bytes_sent += workers * len(pickle.dumps(context.scene()))
+    target = None if directory is None else str(directory)
+
+    def submit(count: int) -> None:
+        for i in itertools.islice(waiting, count):
+            span = (tiles[i].pos_lo, tiles[i].pos_hi)
+            if span not in spans:
+                part = context.span(*span)
+                if stats is not None:
+                    stats.bytes_sent += len(pickle.dumps(part))
+                spans[span] = client.scatter(part, hash=False)
+            running.add(client.submit(_remote_tile, tiles[i], i, scene, spans[span], target,
+                                      pure=False))
+
+    submit(IN_FLIGHT_PER_WORKER * workers)
     try:  # results gathered in the background as tasks finish, not one round trip each
-        for future, result in as_completed(futures, with_results=True):
+        for future, result in running:
             interrupt.check()
             future.release()
+            span = (result.tile.pos_lo, result.tile.pos_hi)
+            left[span] -= 1
+            if left[span] == 0:
+                client.cancel(spans.pop(span))
+            submit(1)
             yield result
     finally:
-        client.cancel(futures)
-        client.cancel(shared)
+        client.cancel(list(running.futures) + list(spans.values()) + [scene])

@@ -27,7 +27,9 @@ class BuildStats:
     that of the tiles' whole work (kernel, occlusion and the rest), and ``caller_cpu_seconds``
     the calling thread's CPU time outside the tiles (preparation, planning, assembly): the
     part no worker can share. ``assembly_seconds`` is the wall time of the final CSR fill
-    after the last tile (0 with shards; each block's rows are counted as it arrives)."""
+    after the last tile (0 with shards; each block's rows are counted as it arrives).
+    ``bytes_sent`` counts the pickled context the client sent to a Dask cluster (0 on
+    threads): its scene once per worker, each span of the targets once."""
 
     backend: str
     pairs: int = 0
@@ -46,6 +48,7 @@ class BuildStats:
     tile_cpu_seconds: float = 0.0
     caller_cpu_seconds: float = 0.0
     assembly_seconds: float = 0.0
+    bytes_sent: int = 0
 
     @property
     def pruned_before_casting(self) -> int:

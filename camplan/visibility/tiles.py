@@ -32,6 +32,7 @@ from camplan.visibility.kernels import (
     position_boxes,
     visible_pairs,
 )
+from camplan.visibility.wire import bits_equal, pack, unpack
 
 #: Candidate × target-sample pairs per tile by default: about 0.1 s of cheap tests on one core,
 #: so a stop request is honoured within a fraction of a second.
@@ -41,6 +42,10 @@ MAX_TILES = 100_000
 #: Most target samples in one tile column: a candidate's share of a larger target set is
 #: split over several tiles.
 SPAN_SAMPLES = 1 << 20
+#: About the most target samples in one tile column on Dask (a span ends at a position):
+#: a task's span of the targets is what a worker holds (about 72 B per sample with its
+#: derived arrays), so a worker's memory is flat in the number of targets beyond it.
+TASK_SPAN_SAMPLES = 1 << 17
 #: About how many groups of consecutive positions the work estimate judges per candidate.
 WORK_GROUPS = 256
 #: Fewest candidates per thread of the work estimate.
@@ -101,7 +106,14 @@ class TileResult:
 
 
 class BuildContext:
-    """Everything a tile needs, gathered once per build and sent once to each worker.
+    """Everything a tile needs, gathered once per build.
+
+    On threads the tiles share one context. On Dask it travels in two parts: the
+    :meth:`scene` (mesh, cameras) once to every worker, and each task's :meth:`span` of the
+    targets (the samples of the task's positions alone) with the task, so a worker's memory
+    holds one span of targets, not all M; :meth:`join` puts the two together on the worker.
+    Tiles are numbered globally whatever a context holds: a span's positions and samples are
+    renumbered from 0, and ``position_base``/``sample_base`` say where they were.
 
     The occlusion backend (an Embree scene or an FCL BVH) is not pickled: each process builds
     it on first use and keeps it in a cache keyed by :attr:`key`, a hash of the mesh, backend
@@ -115,85 +127,141 @@ class BuildContext:
         self.targets = targets
         self.centres = targets.positions
         self.offsets = targets.position_offsets.astype(np.int64)
+        self.position_base = self.sample_base = 0
+        self.part = "whole"  # or "scene" / "targets": what it holds and pickles
         digest = hashlib.sha256()
         for array in (mesh.vertices, mesh.faces):
             digest.update(np.ascontiguousarray(array).tobytes())
         digest.update(f"{backend}:{tolerance!r}".encode())
         self.key = digest.hexdigest()
         self._wire: dict | None = None  # what __getstate__ sends, once computed
-        self._derive()
+        self._derive_scene()
+        self._derive_targets()
 
-    def _derive(self, sent: dict | None = None) -> None:
-        """The arrays the kernel reads that follow from the cameras and targets: computed
-        here, or, for the per-sample ones, unpacked from what the client ``sent`` (see
-        :meth:`__getstate__`)."""
-        cameras, targets, sent = self.cameras, self.targets, sent or {}
+    def _derive_scene(self) -> None:
+        """The per-candidate arrays the kernel reads that follow from the cameras."""
+        cameras = self.cameras
         self.half_w = np.asarray(cameras.width, dtype=float) / 2
         self.half_h = np.asarray(cameras.height, dtype=float) / 2
         self.fx, self.fy = (np.asarray(a, dtype=float) for a in (cameras.fx, cameras.fy))
         self.d_min, self.d_max = (np.asarray(a, dtype=float) for a in (cameras.d_min,
                                                                        cameras.d_max))
+
+    def _derive_targets(self, sent: dict | None = None) -> None:
+        """The arrays the kernel reads that follow from the targets: computed here, or, for
+        the per-sample ones, unpacked from what the client ``sent`` (see
+        :meth:`__getstate__`)."""
+        targets, sent = self.targets, sent or {}
         # The reference's own per-sample expressions, evaluated by numpy once.
         computed = {"theta_cos": lambda: np.cos(targets.theta),
                     "theta_sin": lambda: np.sin(targets.theta),
                     "view_start": lambda: targets.theta - targets.angle_of_view / 2}
         for name in _PER_SAMPLE:
-            setattr(self, name, _unpack(sent[name], len(self.centres)) if name in sent
+            setattr(self, name, unpack(sent[name], len(self.centres)) if name in sent
                     else computed[name]())
         self.cos_limit = float(np.cos(targets.angle_of_view / 2) - 1e-12)
         self.box_lo, self.box_hi = position_boxes(self.centres)
 
+    def scene(self) -> BuildContext:
+        """The mesh and cameras of this (whole) context without its targets."""
+        scene = object.__new__(BuildContext)
+        scene.__dict__.update({k: self.__dict__[k] for k in _SCENE + _SCENE_DERIVED})
+        scene.part, scene._wire = "scene", None
+        return scene
+
+    def span(self, pos_lo: int, pos_hi: int) -> BuildContext:
+        """The targets of positions [pos_lo, pos_hi) of this (whole) context alone, without
+        the scene: views of this context's arrays (the per-sample ones too, so the bits are
+        the same), renumbered from 0."""
+        s0, s1 = int(self.offsets[pos_lo]), int(self.offsets[pos_hi])
+        t = self.targets
+        part = object.__new__(BuildContext)
+        part.__dict__.update({k: self.__dict__[k] for k in ("backend", "tolerance", "values",
+                                                             "key", "cos_limit")})
+        part.targets = TargetSamples(
+            t.position[s0:s1], t.theta[s0:s1], t.beta_start[s0:s1], t.weight[s0:s1],
+            t.position_index[s0:s1] - pos_lo, t.half_width, t.angle_of_view, t.min_pixels,
+            t.occluder_width, t.guaranteed_occluder, t.region[s0:s1])
+        part.centres = self.centres[pos_lo:pos_hi]
+        part.offsets = self.offsets[pos_lo:pos_hi + 1] - s0
+        for name in _PER_SAMPLE:
+            setattr(part, name, getattr(self, name)[s0:s1])
+        part.box_lo, part.box_hi = position_boxes(part.centres)
+        part.position_base, part.sample_base = pos_lo, s0
+        part.part, part._wire = "targets", None
+        return part
+
+    @staticmethod
+    def join(scene: BuildContext, targets: BuildContext) -> BuildContext:
+        """A context of ``scene``'s mesh and cameras and ``targets``' span (no copies)."""
+        joined = object.__new__(BuildContext)
+        joined.__dict__.update(targets.__dict__)
+        joined.__dict__.update({k: scene.__dict__[k] for k in _SCENE + _SCENE_DERIVED})
+        joined.part, joined._wire = "joined", None
+        return joined
+
     def __getstate__(self) -> dict:
         """What travels to a worker: the mesh, cameras, centres and the target fields the
-        tiles read, each per-sample field once per position when every position repeats the
-        same values (see :func:`_pack`); the derived arrays are recomputed there, and the
-        targets' ``weight`` and ``region`` (which no tile reads) arrive as NaN and -1 without
-        being sent. Computed once: a worker passing the context on to another (Dask
-        replicates worker to worker) sends what it received, without gathering anything."""
+        tiles read (a :meth:`scene` only the first two, a :meth:`span` only the others),
+        each per-sample field once per position when every position repeats the same values
+        (see :func:`~.wire.pack`); the derived arrays are recomputed there (a span's
+        per-sample ones are sent: they are its bits), and the targets' ``weight`` and
+        ``region`` (which no tile reads) arrive as NaN and -1 without being sent. Computed
+        once: a worker passing the context on to another (Dask replicates worker to worker)
+        sends what it received, without gathering anything."""
         if self._wire is not None:
             return self._wire
         state = {k: v for k, v in self.__dict__.items() if k not in _DERIVED and k != "_wire"}
+        if "targets" not in state:
+            self._wire = state
+            return state
         targets, offsets = self.targets, self.offsets
         per_position = np.diff(offsets)
         period = int(per_position[0]) if per_position.size and (
             per_position == per_position[0]).all() else 0
-        state["offsets"] = _pack(offsets, 0) if period == 0 else ("steps", period, offsets.size)
+        state["offsets"] = pack(offsets, 0) if period == 0 else ("steps", period, offsets.size)
         fields = {k: v for k, v in vars(targets).items()
                   if k not in ("weight", "region", "position_index")}
         # samples sit at their position's centre (then the centres say it all) …
         if period:  # compared through a broadcast view: no (M, 3) gather
-            same = _bits_equal(targets.position.reshape(-1, period, 3), np.broadcast_to(
+            same = bits_equal(targets.position.reshape(-1, period, 3), np.broadcast_to(
                 self.centres[:, None, :], (len(self.centres), period, 3)))
         else:
-            same = _bits_equal(targets.position, self.centres[targets.position_index])
+            same = bits_equal(targets.position, self.centres[targets.position_index])
         fields["position"] = None if same else targets.position
         for name in ("theta", "beta_start"):  # … and repeat one pattern of orientations
-            fields[name] = _pack(fields[name], period)
+            fields[name] = pack(fields[name], period)
         state["targets"] = fields
         # the per-sample derived arrays travel as this process's own pattern when it repeats
         # bit for bit (unpacking it is cheaper than the cosines), else are recomputed there
-        packed = {name: _pack(getattr(self, name), period) for name in _PER_SAMPLE}
-        state["per_sample"] = {k: v for k, v in packed.items() if v[0] == "tile"}
+        # — except a span's, whose bits are those of a slice of the whole
+        packed = {name: pack(getattr(self, name), period) for name in _PER_SAMPLE}
+        state["per_sample"] = {k: v for k, v in packed.items()
+                               if v[0] == "tile" or self.part != "whole"}
         self._wire = state
         return state
 
     def __setstate__(self, state: dict) -> None:
-        fields = dict(state["targets"])
         self.__dict__.update({k: v for k, v in state.items() if k != "per_sample"})
         self._wire = state
-        self.offsets = _unpack(state["offsets"])
+        if "cameras" in state:
+            self._derive_scene()
+        if "targets" not in state:
+            return
+        fields = dict(state["targets"])
+        self.offsets = unpack(state["offsets"])
         n_positions = self.offsets.size - 1
         # position_index follows from the offsets (the samples are sorted by position)
         index = np.repeat(np.arange(n_positions, dtype=np.int64), np.diff(self.offsets))
         m = index.size
         for name in ("theta", "beta_start"):
-            fields[name] = _unpack(fields[name], n_positions)
+            fields[name] = unpack(fields[name], n_positions)
         if fields["position"] is None:  # each centre once per sample (a copy, not a gather)
             fields["position"] = np.repeat(self.centres, np.diff(self.offsets), axis=0)
         self.targets = TargetSamples(**fields, position_index=index,
                                      weight=np.broadcast_to(np.nan, m),
                                      region=np.broadcast_to(np.int64(-1), m))
-        self._derive(state.get("per_sample"))
+        self._derive_targets(state.get("per_sample"))
 
     def occlusion(self) -> OcclusionBackend:
         """This process's backend for the context's mesh (built once, then cached)."""
@@ -203,45 +271,14 @@ class BuildContext:
             return _BACKEND_CACHE[self.key]
 
 
-#: The derived arrays of one entry per target sample (see :meth:`BuildContext._derive`).
+#: What a :meth:`BuildContext.scene` holds, and the per-candidate arrays derived from it.
+_SCENE = ("mesh", "cameras", "backend", "tolerance", "values", "key")
+_SCENE_DERIVED = ("half_w", "half_h", "fx", "fy", "d_min", "d_max")
+#: The derived arrays of one entry per target sample (see :meth:`BuildContext._derive_targets`).
 _PER_SAMPLE = ("theta_cos", "theta_sin", "view_start")
-_DERIVED = ("half_w", "half_h", "fx", "fy", "d_min", "d_max", *_PER_SAMPLE, "cos_limit",
-            "box_lo", "box_hi")
+_DERIVED = (*_SCENE_DERIVED, *_PER_SAMPLE, "cos_limit", "box_lo", "box_hi")
 _BACKEND_CACHE: dict[str, OcclusionBackend] = {}
 _CACHE_LOCK = threading.Lock()
-
-
-def _bits_equal(a: np.ndarray, b: np.ndarray) -> bool:
-    """Same shape, dtype and bytes (NaN equal to NaN, −0.0 not equal to 0.0); either may be
-    a strided or broadcast view (compared as unsigned integers of the item's size, without
-    copying)."""
-    if a.shape != b.shape or a.dtype != b.dtype:
-        return False
-    if a.dtype.itemsize not in (1, 2, 4, 8):
-        return np.ascontiguousarray(a).tobytes() == np.ascontiguousarray(b).tobytes()
-    unsigned = np.dtype(f"u{a.dtype.itemsize}")
-    return bool(np.array_equal(a.view(unsigned), b.view(unsigned)))
-
-
-def _pack(values: np.ndarray, period: int) -> tuple:
-    """``("tile", first)`` when ``values`` (1-D) is its first ``period`` entries repeated,
-    bit for bit; else ``("raw", values)``. ``("steps", step, size)`` (made by the caller) is
-    ``arange(size) * step``."""
-    if period > 0 and values.size % period == 0 and values.size:
-        rows = values.reshape(values.size // period, period)
-        if _bits_equal(rows, np.broadcast_to(rows[0], rows.shape)):
-            return ("tile", values[:period].copy())
-    return ("raw", values)
-
-
-def _unpack(packed: tuple, repeats: int = 0) -> np.ndarray:
-    """The array :func:`_pack` packed (``repeats``: how many times a tile repeats)."""
-    kind = packed[0]
-    if kind == "tile":
-        return np.tile(packed[1], repeats)
-    if kind == "steps":
-        return np.arange(packed[2], dtype=np.int64) * packed[1]
-    return packed[1]
 
 
 def _spans(offsets: np.ndarray, samples: int) -> list[tuple[int, int]]:
@@ -275,15 +312,15 @@ def plan_tiles(n_candidates: int, offsets: np.ndarray, tile_pairs: int = DEFAULT
             for c in range(0, n_candidates, block) for p0, p1 in spans]
 
 
-def estimate_work(context: BuildContext,
-                  workers: int = 1) -> tuple[np.ndarray, list[tuple[int, int]]]:
+def estimate_work(context: BuildContext, workers: int = 1,
+                  span_samples: int = SPAN_SAMPLES) -> tuple[np.ndarray, list[tuple[int, int]]]:
     """(work (N, S), spans): each candidate's estimated cheap-test work (target samples
     tested, see :func:`~.kernels.candidate_work`) over each position span of at most
-    :data:`SPAN_SAMPLES` samples, from about :data:`WORK_GROUPS` groups of positions; the
+    ``span_samples`` samples, from about :data:`WORK_GROUPS` groups of positions; the
     positions of a group beyond a candidate's depth of field are what the kernel skips.
     ``workers`` > 1: the candidates are split over as many threads (the same numbers)."""
     offsets, centres = context.offsets, context.centres
-    spans = _spans(offsets, SPAN_SAMPLES)
+    spans = _spans(offsets, span_samples)
     size = max(BOX, -(-len(centres) // WORK_GROUPS))
     starts = np.concatenate([np.arange(p0, p1, size) for p0, p1 in spans])
     per_position = np.diff(offsets).astype(float)
@@ -355,9 +392,13 @@ def _scratch_pairs(size: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def run_tile(context: BuildContext, tile: Tile) -> TileResult:
-    """The visible pairs of one tile (see the module docstring)."""
+    """The visible pairs of one tile (see the module docstring), in global numbering also
+    when ``context`` holds only the tile's span of the targets (:meth:`BuildContext.span`)."""
     tile_started = time.thread_time()
     cams, targets = context.cameras, context.targets
+    pos_lo, pos_hi = tile.pos_lo - context.position_base, tile.pos_hi - context.position_base
+    if not 0 <= pos_lo <= pos_hi <= len(context.centres):
+        raise ValueError(f"{tile} is outside the context's positions")
     # survived, segments, occlusion s, undecided, occlusion CPU s, kernel CPU s
     parts, counts = [], np.zeros(6)
     c, grow = tile.cam_lo, False
@@ -365,7 +406,7 @@ def run_tile(context: BuildContext, tile: Tile) -> TileResult:
         buffers = _scratch(grow)
         kernel_started = time.thread_time()
         n_seg, n_sample, n_unsure, reached = cheap_tests_tile(
-            c, tile.cam_hi, tile.pos_lo, tile.pos_hi, cams.position, cams.forward,
+            c, tile.cam_hi, pos_lo, pos_hi, cams.position, cams.forward,
             cams.right, cams.up, context.fx, context.fy, context.half_w, context.half_h,
             context.d_min, context.d_max, context.centres, context.offsets, targets.position,
             context.theta_cos, context.theta_sin, context.view_start, targets.beta_start,
@@ -386,6 +427,8 @@ def run_tile(context: BuildContext, tile: Tile) -> TileResult:
             cams.position[cols], cams.forward[cols], cams.right[cols], cams.up[cols],
             cams.fx[cols], cams.fy[cols])
         data = pixel_density(length, targets.half_width).astype(np.float32)
+    if context.sample_base:  # rows are fresh arrays (copied out of the scratch)
+        rows += np.int32(context.sample_base)
     return TileResult(tile, rows, cols, data, int(rows.size), int(counts[0]), int(counts[1]),
                       float(counts[2]), int(counts[3]), float(counts[4]), float(counts[5]),
                       time.thread_time() - tile_started)
