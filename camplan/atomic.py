@@ -118,7 +118,7 @@ def check_output_folder(out: str | Path, option: str = "--out",
         resolved, here = out.resolve(), Path.cwd().resolve()
         if resolved == here or resolved in here.parents:
             raise InputError("is the current folder or one above it; a run replaces its "
-                             "--out folder as a whole, so name a new folder", field=str(out),
+                             f"{option} folder as a whole, so name a new folder", field=str(out),
                              path=option)
         foreign = sorted(p.name for p in out.iterdir()
                          if p.name not in replaceable or not p.is_file())
@@ -126,7 +126,7 @@ def check_output_folder(out: str | Path, option: str = "--out",
             raise InputError(f"holds {foreign[0]!r}"
                              f"{f' and {len(foreign) - 1} more' if len(foreign) > 1 else ''}"
                              f", which is not a result of this command; a run replaces its "
-                             f"--out folder as a whole, so name a new or empty folder",
+                             f"{option} folder as a whole, so name a new or empty folder",
                              field=str(out), path=option)
     _writable_folder(out.parent, option, out)
     return out

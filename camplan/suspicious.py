@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from shapely.geometry import MultiPoint, Polygon
 
+from camplan.problems.columns import ColumnSource
+
 
 def _line(path, field: str, problem: str) -> str:
     return ": ".join(part for part in (str(path) if path else "", field, problem) if part)
@@ -90,7 +92,8 @@ def problem_warnings(problem, cameras: int | None, option: str = "--k") -> list[
     elif problem.k > problem.n_candidates:
         warnings.append(_line(option, "", f"k = {problem.k} is larger than the "
                                           f"{problem.n_candidates} candidates"))
-    seen = np.asarray((problem.matrix > 0).sum(axis=1)).ravel()
+    seen = (problem.matrix.row_counts() if isinstance(problem.matrix, ColumnSource)
+            else np.asarray((problem.matrix > 0).sum(axis=1)).ravel())
     short = int((seen < problem.k).sum())
     if short and problem.matrix.nnz:
         warnings.append(_line("", "matrix", f"{short} of {problem.n_targets} target samples "

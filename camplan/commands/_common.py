@@ -119,38 +119,50 @@ def say(as_json: bool, *renderables: Any) -> None:
 
 
 def load(study_path: Path, max_pairs: float = DEFAULT_MAX_PAIRS,
-         max_memory: str | None = None):
-    """Load a study, refusing it (exit 2) when its estimated size is over the limits."""
+         max_memory: str | None = None, in_memory: bool = True):
+    """Load a study, refusing it (exit 2) when its estimated size is over the limits; a
+    matrix kept out of core (``in_memory`` False: shards) has no memory limit unless
+    ``max_memory`` is given."""
     from camplan.study import load_study
 
-    memory = parse_bytes(max_memory) if max_memory is not None else DEFAULT_MAX_MEMORY
+    memory = parse_bytes(max_memory) if max_memory is not None else (
+        DEFAULT_MAX_MEMORY if in_memory else None)
     return run_stage(lambda: load_study(study_path, max_pairs=max_pairs, max_memory=memory),
                      stage="the loading of the study")
 
 
-def build_matrix(study, backend: str = "auto", client=None):
+def build_matrix(study, backend: str = "auto", client=None, shard_dir: Path | None = None):
     """The study's visibility matrix (Ctrl-C stops it within a fraction of a second), on a
-    Dask ``client`` when given."""
+    Dask ``client`` when given; written as shards to ``shard_dir`` when given."""
     if study.size is not None:
         progress_line(f"building the visibility matrix: {study.size.describe()}")
-    return run_stage(lambda: study.visibility(backend=backend, progress=False, client=client),
+    return run_stage(lambda: study.visibility(backend=backend, progress=False, client=client,
+                                              shard_dir=shard_dir),
                      stage="the matrix build")
 
 
 def saved_matrix(path: Path, study):
-    """A matrix file, checked on load and against the study's candidates and targets."""
+    """A matrix file (``.npz``) or shard folder (``camplan visibility --shards``), checked
+    on load and against the study's candidates and targets."""
     import numpy as np
 
-    from camplan.visibility import VisibilityMatrix
+    from camplan.visibility import ShardedMatrix, VisibilityMatrix
 
-    vm = run_stage(lambda: VisibilityMatrix.load(path))
+    if path.is_dir():
+        try:
+            vm = ShardedMatrix(path)
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
+            fail(f"--matrix: {path}: manifest.json: not a camplan shard folder ({error})")
+        axes = run_stage(vm.axes)
+    else:
+        vm = axes = run_stage(lambda: VisibilityMatrix.load(path))
     expected = (len(study.targets), len(study.candidates))
     if vm.shape != expected:
         fail(f"--matrix: {path}: shape: {vm.shape[0]} × {vm.shape[1]}, but the study has "
              f"{expected[0]} target samples × {expected[1]} candidates")
-    if not np.allclose(vm.candidates.position, study.candidates.position, atol=1e-6):
+    if not np.allclose(axes.candidates.position, study.candidates.position, atol=1e-6):
         fail(f"--matrix: {path}: candidate_position: the candidates differ from the study's")
-    vm.candidates, vm.targets = study.candidates, study.targets  # the study's own tables
+    axes.candidates, axes.targets = study.candidates, study.targets  # the study's own tables
     return vm
 
 
@@ -260,6 +272,14 @@ def run_solver(problem, solver: str, time_limit: float | None, seed: int, bound:
              f"--drop-unreachable to leave them out", code=1)
     except ValueError as error:  # a solver that does not handle this problem
         fail(f"--solver: {solver}: {error}")
+
+
+def out_of_core_solvers() -> list[str]:
+    """The registered solvers that read a matrix out of core (feature ``out_of_core``)."""
+    from camplan.solvers.registry import get_solver, registered
+
+    return [name for name in registered()
+            if "out_of_core" in get_solver(name).capabilities.features]
 
 
 def estimate_eta(study, placement, samples: int, seed: int, k: int | None, client=None):

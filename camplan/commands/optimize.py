@@ -35,6 +35,7 @@ from camplan.commands._common import (
     key_value_table,
     load,
     make_problem,
+    out_of_core_solvers,
     placement_map,
     quiet,
     run_solver,
@@ -42,6 +43,7 @@ from camplan.commands._common import (
     say,
     warn_all,
 )
+from camplan.commands._contract import progress_line
 from camplan.errors import NoAnswerError
 from camplan.sizing import DEFAULT_MAX_PAIRS
 
@@ -116,8 +118,9 @@ def optimize(
         help="MIN_CAM: drop samples no candidate set can see k times")] = False,
     out: OutFolderOption = Path("results/optimize"),
     matrix: Annotated[Path | None, typer.Option(
-        metavar="M.npz", help="use this saved matrix (camplan visibility --save) instead of "
-                              "building it; it must belong to the study")] = None,
+        metavar="M.npz|DIR", help="use this saved matrix (camplan visibility --save) or "
+                                  "shard folder (--shards: solved out of core) instead of "
+                                  "building it; it must belong to the study")] = None,
     max_pairs: MaxPairsOption = DEFAULT_MAX_PAIRS,
     max_memory: MaxMemoryOption = None,
     as_json: JsonOption = False,
@@ -134,13 +137,17 @@ def optimize(
     from camplan.suspicious import problem_warnings, study_warnings
 
     check_solver(solver)
+    sharded = matrix is not None and matrix.is_dir()
+    if sharded and solver not in ("auto", *out_of_core_solvers()):
+        fail(f"--solver: {solver}: cannot solve from a shard folder (the matrix stays out of "
+             f"core); use {', '.join(out_of_core_solvers())}")
     if bound is not None and bound not in ("lp", "sdp"):
         fail(f"--bound: expected lp or sdp, got {bound!r}")
     if cameras is not None and coverage is not None:
         fail("--cameras: --cameras and --coverage exclude each other")
     check_output_folder(out, replaceable=RESULT_FILES)
     with output_lock(out):
-        study = load(study_path, max_pairs, max_memory)
+        study = load(study_path, max_pairs, max_memory, in_memory=not sharded)
         m = cameras or (None if coverage is not None else study.requirement.cameras)
         check_monte_carlo(samples, m or len(study.candidates), max_pairs)
         warnings = study_warnings(study)
@@ -149,6 +156,10 @@ def optimize(
         vm = (build_matrix(study, client=client) if matrix is None
               else saved_matrix(matrix, study))
         problem = make_problem(study, vm, cameras, coverage, k, drop_unreachable)
+        if sharded and solver == "auto":  # the portfolio's members need the matrix in memory
+            solver = "greedy"
+            progress_line("solving out of core with greedy (auto's portfolio needs the "
+                          "matrix in memory)")
         late = problem_warnings(problem, problem.cameras if problem.sense == "fix" else None)
         warn_all(late)
         warnings += late

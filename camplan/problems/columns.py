@@ -84,6 +84,13 @@ class ColumnSource:
                                minlength=self.shape[0])
         return out
 
+    def row_counts(self) -> np.ndarray:
+        """(M,) int64: the non-zeros of each target row (how many candidates see it), streamed."""
+        counts = np.zeros(self.shape[0], dtype=np.int64)
+        for block in self.blocks():
+            counts += np.bincount(block.rows, minlength=self.shape[0])
+        return counts
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}(shape={self.shape}, blocks={len(self.cam_ranges)})"
 

@@ -103,15 +103,7 @@ class VisibilityMatrix:
 
     def summary(self) -> dict:
         """Plain numbers for the CLI and reports."""
-        m, n = self.matrix.shape
-        info = {"targets": m, "candidates": n, "nonzeros": int(self.matrix.nnz),
-                "density": self.density, "target_positions": self.targets.n_positions,
-                "locations": int(np.unique(self.candidates.location).size),
-                "unseen_targets": int(self.unseen(1).size)}
-        if self.stats is not None:
-            info.update({key: value for key, value in asdict(self.stats).items()})
-            info["pruned_before_casting"] = self.stats.pruned_before_casting
-        return info
+        return matrix_summary(self, int(self.matrix.nnz), self.unseen(1).size)
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> Path:
@@ -158,3 +150,18 @@ class VisibilityMatrix:
                                 float(angle_of_view), float(min_pixels), float(occluder),
                                 float(guaranteed), f["target_region"])
         return cls(matrix, candidates, targets)
+
+
+def matrix_summary(vm, nnz: int, unseen: int) -> dict:
+    """The numbers of :meth:`VisibilityMatrix.summary` for any matrix with ``shape``,
+    ``targets``, ``candidates`` and ``stats`` (an in-memory or a sharded one), given its
+    ``nnz`` and the number of target samples no candidate sees."""
+    m, n = vm.shape
+    info = {"targets": m, "candidates": n, "nonzeros": nnz, "density": nnz / max(m * n, 1),
+            "target_positions": vm.targets.n_positions,
+            "locations": int(np.unique(vm.candidates.location).size),
+            "unseen_targets": int(unseen)}
+    if vm.stats is not None:
+        info.update({key: value for key, value in asdict(vm.stats).items()})
+        info["pruned_before_casting"] = vm.stats.pruned_before_casting
+    return info

@@ -34,7 +34,7 @@ from camplan.atomic import atomic_path, write_text
 from camplan.cameras import CandidateTable
 from camplan.targets import TargetSamples
 from camplan.visibility.assembly import assemble
-from camplan.visibility.matrix import BuildStats, VisibilityMatrix
+from camplan.visibility.matrix import BuildStats, VisibilityMatrix, matrix_summary
 from camplan.visibility.tiles import BuildContext, Tile, TileResult, run_tile
 
 FORMAT = "camplan-visibility-shards"
@@ -55,6 +55,19 @@ def write_tile(context: BuildContext, directory: Path, index: int, tile: Tile) -
         np.savez(f, **arrays)
     result.rows = result.cols = result.data = None
     return result
+
+
+def shard_files(directory: Path) -> frozenset[str]:
+    """The file names of the complete shard folder at ``directory`` (its manifest, axes and
+    every shard it lists), or none when it holds no readable camplan manifest: what a new
+    build into ``directory`` may replace."""
+    try:
+        manifest = json.loads((Path(directory) / "manifest.json").read_text())
+        if manifest.get("format") != FORMAT:
+            return frozenset()
+        return frozenset({"manifest.json", "axes.npz", *(s["file"] for s in manifest["shards"])})
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return frozenset()
 
 
 def write_manifest(directory: Path, candidates: CandidateTable, targets: TargetSamples,
@@ -85,6 +98,7 @@ class ShardedMatrix:
             raise ValueError(f"{self.directory}: not a {FORMAT} v{VERSION} directory")
         self.shape = tuple(self.manifest["shape"])
         self.stats = BuildStats(**self.manifest["stats"])
+        self._axes: VisibilityMatrix | None = None
 
     @property
     def nnz(self) -> int:
@@ -103,15 +117,40 @@ class ShardedMatrix:
             yield TileResult(tile, rows, cols, data, int(entry["nnz"]), 0, 0, 0.0)
 
     def axes(self) -> VisibilityMatrix:
-        """The candidates and target samples with an empty matrix: O(N + M) memory."""
-        return VisibilityMatrix.load(self.directory / "axes.npz")
+        """The candidates and target samples with an empty matrix: O(N + M) memory (read
+        once, then kept)."""
+        if self._axes is None:
+            self._axes = VisibilityMatrix.load(self.directory / "axes.npz")
+        return self._axes
 
-    def times_seen(self) -> np.ndarray:
-        """(M,) how many candidates see each target sample, streaming the shards."""
+    @property
+    def candidates(self) -> CandidateTable:
+        return self.axes().candidates
+
+    @property
+    def targets(self) -> TargetSamples:
+        return self.axes().targets
+
+    def times_seen(self, chosen: np.ndarray | None = None) -> np.ndarray:
+        """(M,) how many of the ``chosen`` candidates (indices; default: all) see each
+        target sample, streaming the shards (as :meth:`VisibilityMatrix.times_seen`)."""
+        times = np.zeros(self.shape[1], dtype=np.int64)
+        if chosen is None:
+            times[:] = 1
+        else:
+            np.add.at(times, np.asarray(chosen, dtype=np.int64), 1)
         seen = np.zeros(self.shape[0], dtype=np.int64)
-        for block in self.blocks():
-            seen += np.bincount(block.rows, minlength=self.shape[0])
+        for index, entry in enumerate(self.manifest["shards"]):
+            if not times[entry["cam_lo"]:entry["cam_hi"]].any():
+                continue
+            rows, cols, _ = self.read_shard(index)
+            seen += np.bincount(rows, weights=times[cols], minlength=self.shape[0]).astype(
+                np.int64)
         return seen
+
+    def summary(self) -> dict:
+        """The numbers of :meth:`VisibilityMatrix.summary`, streaming the shards."""
+        return matrix_summary(self, self.nnz, int((self.times_seen() == 0).sum()))
 
     def to_visibility(self) -> VisibilityMatrix:
         """The in-memory :class:`VisibilityMatrix` (the same CSR an in-memory build returns)."""
