@@ -106,6 +106,9 @@ def test_bip_benders_hands_scip_its_warm_start_mapped_onto_the_ordering_rows():
     assert result.status == "optimal" and result.info["symmetry_pairs"] > 0
     assert result.objective == brute_force(problem).value >= problem.objective(start)
     assert result.info["warm_start_objective"] == problem.objective(start)
-    # SCIP took the start (mapped onto the rows' side) as its first incumbent
-    first = next(value for _, value, _ in result.trace if value is not None)
-    assert first == problem.objective(start)
+    # SCIP took the start (mapped onto the rows' side) as its first incumbent: stopped at its
+    # first solution, it returns the start's value (the trace shows only improvements on it).
+    first = solve(problem, "bip-benders", symmetry=True, warm_start=start, restricted_share=0.0,
+                  scip_params={"limits/solutions": 1})
+    assert first.info["native_status"] == "sollimit"
+    assert first.objective == problem.objective(start)

@@ -16,7 +16,8 @@ It is valid for every y ∈ [0, 1]^N because each row's min(1, ·) is at most ei
 integer y it is tight, so θ_B = f_B(y) exactly. The blocks asked for are separated at once
 with two sparse products over their rows only (no loop over rows or pairs); since the cut at
 any point, evaluated at y, is ≥ f_B(y), only blocks with θ_B > f_B(y) (found by one product,
-`values`) can have a violated cut, and only they need computing.
+`values`) can have a violated cut, and only they need computing. `core_point` is the interior
+point of the candidate polytope at which ``bip-benders`` also takes cuts (in-out separation).
 """
 
 from __future__ import annotations
@@ -24,7 +25,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["CoverageBlocks"]
+from camplan.problems import Problem
+
+__all__ = ["CoverageBlocks", "core_point"]
 
 #: A row counts as covered when its coverage reaches 1 − COVERED (the LP's tolerance).
 COVERED = 1e-9
@@ -106,3 +109,21 @@ class CoverageBlocks:
         coefficients = (open_weights @ part).tocsr()
         coefficients.eliminate_zeros()
         return constants, coefficients
+
+
+def core_point(problem: Problem) -> np.ndarray:
+    """(N,) an interior point of the candidate polytope, the core point of in-out separation
+    (Ben-Ameur & Neto 2007) in ``bip-benders``: every usable candidate at the same fraction,
+    so that the camera limit / budget / groups hold."""
+    usable = np.ones(problem.n_candidates)
+    usable[problem.forced_out] = 0.0
+    fraction = 0.5
+    if problem.cameras is not None and usable.sum():
+        fraction = min(fraction, problem.cameras / usable.sum())
+    if problem.budget is not None and problem.costs @ usable > 0:
+        fraction = min(fraction, problem.budget / (problem.costs @ usable))
+    if problem.groups.shape[0]:
+        fraction = min(fraction, 1.0 / max(float((problem.groups @ usable).max()), 1.0))
+    core = fraction * usable
+    core[problem.forced_in] = 1.0
+    return core

@@ -21,8 +21,11 @@ not handled: `supports` says so and `solve` raises `UnsupportedProblemError`. Be
 model is built, identical rows are collapsed, dominated candidates forced out
 (`camplan.problems.reductions`) and the coverage-aware presolve of
 `camplan.problems.presolve` applied; the placement is evaluated on the original problem.
-The bound is SCIP's dual bound; at a time limit or on Ctrl-C (`camplan.interrupt`, through
-SCIP's interrupt) the incumbent comes back with its bound and gap.
+After the root LP, a restricted master (`camplan.solvers._benders_heuristic`: the same
+model on the LP's support ∪ the incumbent) is solved for a share of the time and its
+placement handed to SCIP. The bound is SCIP's dual bound; at a time limit or on Ctrl-C
+(`camplan.interrupt`, through SCIP's interrupt) the incumbent comes back with its bound and
+gap.
 """
 
 from __future__ import annotations
@@ -35,7 +38,8 @@ from camplan import interrupt
 from camplan.problems import Problem
 from camplan.problems.presolve import presolve
 from camplan.problems.reductions import lift, without_dominated
-from camplan.solvers._benders_cuts import CoverageBlocks
+from camplan.solvers._benders_cuts import CoverageBlocks, core_point
+from camplan.solvers._benders_heuristic import heuristic_class
 from camplan.solvers._repair import round_and_repair
 from camplan.solvers.base import (
     Capabilities,
@@ -72,6 +76,13 @@ STABILIZATION = 0.5
 DIVING = ("actconsdiving", "adaptivediving", "coefdiving", "distributiondiving",
           "farkasdiving", "fracdiving", "guideddiving", "linesearchdiving", "pscostdiving",
           "veclendiving", "intshifting")
+
+#: Default share of the time left at the root for the restricted-master heuristic. On the
+#: ~10⁶-row hall of `benchmarks/vs_chama.py` at 600 s (189 of 1,280 candidates kept; it used
+#: 168 s) the incumbent became 7,931,420 at 208 s, where SCIP alone kept the swap start
+#: 7,878,679 to the end: gap 0.89 % instead of 1.45 %. On the 10⁴ / 10⁵ halls it took 0.1 /
+#: 0.6 s and found the optimum / 262,416 (optimum 262,611); both were still proven.
+RESTRICTED_SHARE = 0.3
 
 #: Relative violation above which a cut is added (θ_B − f_B > VIOLATION · max(1, W_B)).
 VIOLATION = 1e-6
@@ -187,7 +198,10 @@ def _handler_classes():
             if interrupt.requested():
                 self.model.interruptSolve()
             if event.getType() == SCIP_EVENTTYPE.BESTSOLFOUND:
-                self.rows.append((self.clock.elapsed(), float(self.model.getPrimalbound()),
+                # The new best solution's own value: getPrimalbound still holds the previous
+                # incumbent's when this event is processed.
+                best = self.model.getBestSol()
+                self.rows.append((self.clock.elapsed(), float(self.model.getSolObjVal(best)),
                                   float(self.model.getDualbound())))
 
     return BendersHandler, ProgressHandler
@@ -213,6 +227,10 @@ class BipBenders(Solver):
         better incumbent lets SCIP fix 301 candidates by reduced cost instead of 71), or None.
     heuristic_share:
         Fraction of the time limit a named warm-start solver may use (default 0.2).
+    restricted_share:
+        Fraction of the time left at the root that the restricted-master heuristic may use
+        (`camplan.solvers._benders_heuristic`: bip-benders on the root LP's support ∪ the
+        incumbent, its placement handed to SCIP); 0 switches it off.
     presolve:
         Apply `camplan.problems.presolve` (collapsing, dominance, two-row inequalities) first.
     symmetry:
@@ -226,7 +244,8 @@ class BipBenders(Solver):
 
     ``info``: ``collapsed_rows``, ``blocks``, ``cuts``, ``separation_rounds``, ``nodes``,
     ``presolve`` (what the presolve did), ``symmetry_pairs`` (ordering rows added, None
-    without ``symmetry``), ``native_status``.
+    without ``symmetry``), ``restricted`` (the heuristic's candidates, objective, bound,
+    status, seconds and whether SCIP took it; None when it did not run), ``native_status``.
     """
 
     name = "bip-benders"
@@ -236,11 +255,14 @@ class BipBenders(Solver):
     requires = (("pyscipopt", "pyscipopt"),)
 
     def __init__(self, blocks: int | None = None, gap: float = 1e-4, warm_start: Any = "swap",
-                 heuristic_share: float = 0.2, presolve: bool = True, symmetry: bool = False,
-                 verbose: bool = False, scip_params: dict[str, Any] | None = None) -> None:
+                 heuristic_share: float = 0.2, restricted_share: float = RESTRICTED_SHARE,
+                 presolve: bool = True, symmetry: bool = False, verbose: bool = False,
+                 scip_params: dict[str, Any] | None = None) -> None:
         check_warm_start(warm_start, self.name)
         if not 0 < heuristic_share < 1:
             raise ValueError(f"heuristic_share must lie in (0, 1), got {heuristic_share!r}")
+        if not 0 <= restricted_share < 1:
+            raise ValueError(f"restricted_share must lie in [0, 1), got {restricted_share!r}")
         if blocks is not None and (not isinstance(blocks, int | np.integer) or blocks < 1):
             raise ValueError(f"blocks must be None or an integer >= 1, got {blocks!r}")
         if not (np.isfinite(gap) and gap >= 0):
@@ -249,6 +271,7 @@ class BipBenders(Solver):
         self.gap = float(gap)
         self.warm_start = warm_start
         self.heuristic_share = float(heuristic_share)
+        self.restricted_share = float(restricted_share)
         self.presolve = bool(presolve)
         self.symmetry = bool(symmetry)
         self.verbose = bool(verbose)
@@ -270,6 +293,7 @@ class BipBenders(Solver):
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:
         import pyscipopt
+        from pyscipopt import SCIP_HEURTIMING
 
         if self.presolve:
             reduced, report = presolve(problem)
@@ -324,7 +348,7 @@ class BipBenders(Solver):
         # The first master LP holds the cuts at y = 0 (the aggregated linking rows), at the
         # in-out core point and at the warm start, so that the root does not begin from a
         # bound of Σ W_B.
-        points = [np.zeros(n), _core_point(reduced)]
+        points = [np.zeros(n), core_point(reduced)]
         if start_placement is not None:
             points.append(reduced.mask(start_placement).astype(np.float64))
         for index, point in enumerate(points):
@@ -340,7 +364,7 @@ class BipBenders(Solver):
                 model.addCons(y[first] >= y[second], name=f"orbit_{first}_{second}")
         handler_class, progress_class = _handler_classes()
         handler = handler_class(blocks, y, theta)
-        handler.core = _core_point(reduced)
+        handler.core = core_point(reduced)
         # Cuts at the fractional LP point of every node (sepafreq 1), not only the root: on the
         # ~10⁶-row hall, root-only separation ran 378 nodes in 600 s and moved the bound from
         # the root's 8,028,625 to 8,026,417; separating everywhere, 69 nodes reached 7,993,214.
@@ -352,6 +376,13 @@ class BipBenders(Solver):
                                       enforce=True, check=True, propagate=False,
                                       removable=False)
         model.addPyCons(constraint)
+        restricted = None
+        if self.restricted_share > 0:
+            restricted = heuristic_class()(reduced, blocks, y, theta, self.restricted_share,
+                                           self.gap, seed, clock)
+            model.includeHeur(restricted, "camplan_restricted", "restricted master", "R",
+                              priority=-1_000_000, freq=0, maxdepth=0,
+                              timingmask=SCIP_HEURTIMING.AFTERLPNODE, usessubscip=True)
         progress = progress_class(clock)
         model.includeEventhdlr(progress, "camplan_progress", "trace and Ctrl-C")
         if fix and objective_is_integral(reduced):
@@ -413,7 +444,7 @@ class BipBenders(Solver):
             chosen = np.flatnonzero([model.getSolVal(best, v) > 0.5 for v in y])
         status, bound = stop_outcome(self.status_map.get(native, "error"), chosen is not None,
                                      float(model.getDualbound()))
-        if bound is not None and not np.isfinite(bound):
+        if bound is not None and (not np.isfinite(bound) or model.isInfinity(abs(bound))):
             bound = None
         message = failure
         if chosen is None and status in ("time_limit", "interrupted"):
@@ -438,6 +469,7 @@ class BipBenders(Solver):
             else problem.objective(start_placement),
             "presolve": "off" if report is None else report.summary(),
             "symmetry_pairs": None if symmetries is None else len(symmetries.pairs()),
+            "restricted": None if restricted is None else restricted.info,
         }
         return self.finish(problem, clock, chosen, status, bound, progress.rows, message, info)
 
@@ -449,23 +481,6 @@ def _has_param(model, name: str) -> bool:
     except KeyError:
         return False
     return True
-
-
-def _core_point(problem: Problem) -> np.ndarray:
-    """An interior point of the candidate polytope for in-out separation: every usable
-    candidate at the same fraction, so that the camera limit / budget / groups hold."""
-    usable = np.ones(problem.n_candidates)
-    usable[problem.forced_out] = 0.0
-    fraction = 0.5
-    if problem.cameras is not None and usable.sum():
-        fraction = min(fraction, problem.cameras / usable.sum())
-    if problem.budget is not None and problem.costs @ usable > 0:
-        fraction = min(fraction, problem.budget / (problem.costs @ usable))
-    if problem.groups.shape[0]:
-        fraction = min(fraction, 1.0 / max(float((problem.groups @ usable).max()), 1.0))
-    core = fraction * usable
-    core[problem.forced_in] = 1.0
-    return core
 
 
 def _packing(model, problem: Problem, y: list) -> None:
