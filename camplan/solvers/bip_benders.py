@@ -78,11 +78,11 @@ DIVING = ("actconsdiving", "adaptivediving", "coefdiving", "distributiondiving",
           "veclendiving", "intshifting")
 
 #: Default share of the time left at the root for the restricted-master heuristic. On the
-#: ~10⁶-row hall of `benchmarks/vs_chama.py` at 600 s (189 of 1,280 candidates kept; it used
-#: 168 s) the incumbent became 7,931,420 at 208 s, where SCIP alone kept the swap start
-#: 7,878,679 to the end: gap 0.89 % instead of 1.45 %. On the 10⁴ / 10⁵ halls it took 0.1 /
-#: 0.6 s and found the optimum / 262,416 (optimum 262,611); both were still proven.
-RESTRICTED_SHARE = 0.3
+#: ~10⁶-row hall of `benchmarks/vs_chama.py` at 600 s (189 of 1,280 candidates kept), where
+#: SCIP alone keeps the swap start 7,878,679 (gap 1.45 %): share 0.15 (85 s) gave 7,931,333 at
+#: 123 s, gap 0.82 %; 0.3 (168 s) 7,931,420 at 208 s, gap 0.89 % (less time for the bound).
+#: On the 10⁴ / 10⁵ halls it took 0.1 / 0.6 s; both were still proven.
+RESTRICTED_SHARE = 0.15
 
 #: Relative violation above which a cut is added (θ_B − f_B > VIOLATION · max(1, W_B)).
 VIOLATION = 1e-6
