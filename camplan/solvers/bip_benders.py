@@ -79,8 +79,9 @@ DIVING = ("actconsdiving", "adaptivediving", "coefdiving", "distributiondiving",
 
 #: Default share of the time left at the root for the restricted-master heuristic. On the
 #: ~10⁶-row hall of `benchmarks/vs_chama.py` at 600 s (189 of 1,280 candidates kept), where
-#: SCIP alone keeps the swap start 7,878,679 (gap 1.45 %): share 0.15 (85 s) gave 7,931,333 at
-#: 123 s, gap 0.82 %; 0.3 (168 s) 7,931,420 at 208 s, gap 0.89 % (less time for the bound).
+#: SCIP alone keeps the swap start 7,878,679 (bound 7,989,509, gap 1.41 %): share 0.15 (85 s)
+#: gave 7,931,333 at 123 s, bound 7,995,987, gap 0.82 %; 0.3 (168 s) 7,931,420 at 208 s, gap
+#: 0.89 % (less time for the bound).
 #: On the 10⁴ / 10⁵ halls it took 0.1 / 0.6 s; both were still proven.
 RESTRICTED_SHARE = 0.15
 
