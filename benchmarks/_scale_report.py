@@ -135,7 +135,7 @@ def intro_text(runs: int) -> str:
     from camplan.visibility.build import DASK_TILE_WORK as dask_tile_work
     from camplan.visibility.build import TILE_WORK as tile_work
     from camplan.visibility.cluster import IN_FLIGHT_PER_WORKER as in_flight
-    from camplan.visibility.tiles import TASK_SPAN_SAMPLES as task_span
+    from camplan.visibility.tiles import SPAN_SAMPLES as task_span
 
     return (
         "Districts from `environments/make_city.py` (seed 0). Each run is a fresh process; "

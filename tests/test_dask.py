@@ -78,10 +78,10 @@ def test_tasks_carry_one_span_of_the_targets_and_release_it(client, study, seria
     span alone, the span is scattered when its first task is submitted and released after
     its last, span after span: the matrix is the serial one, and no context stays behind on
     the workers."""
-    from camplan.visibility import build, cluster
+    from camplan.visibility import cluster, tiles
     from camplan.visibility.tiles import BuildContext
 
-    monkeypatch.setattr(build, "TASK_SPAN_SAMPLES", 500)
+    monkeypatch.setattr(tiles, "SPAN_SAMPLES", 500)
     sent, live, most_live = [], set(), [0]
     scatter, cancel = client.scatter, client.cancel
 

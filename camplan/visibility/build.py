@@ -30,7 +30,6 @@ from camplan.visibility.shards import ShardedMatrix, write_manifest, write_tile
 from camplan.visibility.tiles import (
     DEFAULT_TILE_PAIRS,
     MAX_TILES,
-    TASK_SPAN_SAMPLES,
     BuildContext,
     Tile,
     TileResult,
@@ -72,8 +71,7 @@ def _plan(context: BuildContext, n: int, m: int, workers: int, on_cluster: bool,
                                 for t in tiles], dtype=float)
     if n == 0 or m == 0:
         return [], np.zeros(0)
-    work, spans = (estimate_work(context, 1, TASK_SPAN_SAMPLES) if on_cluster
-                   else estimate_work(context, workers))
+    work, spans = estimate_work(context, 1 if on_cluster else workers)
     total = float(work.sum())
     per_tile = min(DASK_TILE_WORK if on_cluster else TILE_WORK,
                    max(MIN_TILE_WORK, total / (4 * workers)))

@@ -39,13 +39,13 @@ from camplan.visibility.wire import bits_equal, pack, unpack
 DEFAULT_TILE_PAIRS = 1 << 22
 #: Most tiles one build hands a scheduler (Dask's per-task overhead is ~1 ms).
 MAX_TILES = 100_000
-#: Most target samples in one tile column: a candidate's share of a larger target set is
-#: split over several tiles.
-SPAN_SAMPLES = 1 << 20
-#: About the most target samples in one tile column on Dask (a span ends at a position):
-#: a task's span of the targets is what a worker holds (about 72 B per sample with its
-#: derived arrays), so a worker's memory is flat in the number of targets beyond it.
-TASK_SPAN_SAMPLES = 1 << 17
+#: About the most target samples in one tile column (a span ends at a position): a
+#: candidate's share of a larger target set is split over several tiles. On Dask a task's
+#: span of the targets is what a worker holds (about 72 B per sample with its derived
+#: arrays), so a worker's memory is flat in the number of targets beyond it; and a span's
+#: positions stay in a core's cache while the kernel runs a candidate over them (20 × 20
+#: district, 1 thread, runs alternating: about 14 % less kernel CPU than with 2^20).
+SPAN_SAMPLES = 1 << 17
 #: About how many groups of consecutive positions the work estimate judges per candidate.
 WORK_GROUPS = 256
 #: Fewest candidates per thread of the work estimate.
@@ -312,15 +312,15 @@ def plan_tiles(n_candidates: int, offsets: np.ndarray, tile_pairs: int = DEFAULT
             for c in range(0, n_candidates, block) for p0, p1 in spans]
 
 
-def estimate_work(context: BuildContext, workers: int = 1,
-                  span_samples: int = SPAN_SAMPLES) -> tuple[np.ndarray, list[tuple[int, int]]]:
+def estimate_work(context: BuildContext,
+                  workers: int = 1) -> tuple[np.ndarray, list[tuple[int, int]]]:
     """(work (N, S), spans): each candidate's estimated cheap-test work (target samples
-    tested, see :func:`~.kernels.candidate_work`) over each position span of at most
-    ``span_samples`` samples, from about :data:`WORK_GROUPS` groups of positions; the
+    tested, see :func:`~.kernels.candidate_work`) over each position span of about
+    :data:`SPAN_SAMPLES` samples, from about :data:`WORK_GROUPS` groups of positions; the
     positions of a group beyond a candidate's depth of field are what the kernel skips.
     ``workers`` > 1: the candidates are split over as many threads (the same numbers)."""
     offsets, centres = context.offsets, context.centres
-    spans = _spans(offsets, span_samples)
+    spans = _spans(offsets, SPAN_SAMPLES)
     size = max(BOX, -(-len(centres) // WORK_GROUPS))
     starts = np.concatenate([np.arange(p0, p1, size) for p0, p1 in spans])
     per_position = np.diff(offsets).astype(float)
