@@ -110,8 +110,8 @@ class BuildContext:
 
     On threads the tiles share one context. On Dask it travels in two parts: the
     :meth:`scene` (mesh, cameras) once to every worker, and each task's :meth:`span` of the
-    targets (the samples of the task's positions alone) with the task, so a worker's memory
-    holds one span of targets, not all M; :meth:`join` puts the two together on the worker.
+    targets (the samples of its positions alone) with the tasks of that span, so a worker
+    holds about one span of targets, not all M; :meth:`join` puts the two together there.
     Tiles are numbered globally whatever a context holds: a span's positions and samples are
     renumbered from 0, and ``position_base``/``sample_base`` say where they were.
 
@@ -128,7 +128,7 @@ class BuildContext:
         self.centres = targets.positions
         self.offsets = targets.position_offsets.astype(np.int64)
         self.position_base = self.sample_base = 0
-        self.part = "whole"  # or "scene" / "targets": what it holds and pickles
+        self.part = "whole"  # or "scene" / "targets" / "joined": what it holds and pickles
         digest = hashlib.sha256()
         for array in (mesh.vertices, mesh.faces):
             digest.update(np.ascontiguousarray(array).tobytes())
