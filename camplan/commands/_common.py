@@ -151,7 +151,7 @@ def saved_matrix(path: Path, study):
     if path.is_dir():
         try:
             vm = ShardedMatrix(path)
-        except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
+        except (OSError, ValueError) as error:
             fail(f"--matrix: {path}: manifest.json: not a camplan shard folder ({error})")
         axes = run_stage(vm.axes)
     else:

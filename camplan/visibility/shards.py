@@ -62,12 +62,10 @@ def shard_files(directory: Path) -> frozenset[str]:
     every shard it lists), or none when it holds no readable camplan manifest: what a new
     build into ``directory`` may replace."""
     try:
-        manifest = json.loads((Path(directory) / "manifest.json").read_text())
-        if manifest.get("format") != FORMAT:
-            return frozenset()
-        return frozenset({"manifest.json", "axes.npz", *(s["file"] for s in manifest["shards"])})
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        files = ShardedMatrix(directory).files
+    except (OSError, ValueError):
         return frozenset()
+    return frozenset({"manifest.json", "axes.npz", *files})
 
 
 def write_manifest(directory: Path, candidates: CandidateTable, targets: TargetSamples,
@@ -92,12 +90,20 @@ class ShardedMatrix:
     directory: Path
 
     def __post_init__(self) -> None:
+        """Read the manifest: ``OSError`` when it cannot be read, ``ValueError`` when it is
+        not a manifest of this format and version."""
         self.directory = Path(self.directory)
         self.manifest = json.loads((self.directory / "manifest.json").read_text())
-        if self.manifest.get("format") != FORMAT or self.manifest.get("version") != VERSION:
+        if not isinstance(self.manifest, dict) or self.manifest.get("format") != FORMAT \
+                or self.manifest.get("version") != VERSION:
             raise ValueError(f"{self.directory}: not a {FORMAT} v{VERSION} directory")
-        self.shape = tuple(self.manifest["shape"])
-        self.stats = BuildStats(**self.manifest["stats"])
+        try:
+            self.shape = tuple(self.manifest["shape"])
+            self.stats = BuildStats(**self.manifest["stats"])
+            self.files = tuple(str(entry["file"]) for entry in self.manifest["shards"])
+        except (KeyError, TypeError) as error:
+            raise ValueError(f"{self.directory}: manifest.json is incomplete ({error!r})") \
+                from error
         self._axes: VisibilityMatrix | None = None
 
     @property
