@@ -244,7 +244,7 @@ def main() -> None:
                         help="instead: the ~10⁴/10⁵-row halls → results/vs_chama_large.md")
     parser.add_argument("--huge", action="store_true", help="with --large: the ~10⁶-row hall")
     parser.add_argument("--huge-only", action="store_true",
-                        help="with --large: only the ~10⁶-row hall")
+                        help="with --large: only the ~10⁶-row hall → results/vs_chama_huge.md")
     parser.add_argument("--large-time-limit", type=float, default=300.0,
                         help="bip-benders' limit on the halls (s)")
     parser.add_argument("--huge-time-limit", type=float, default=600.0,

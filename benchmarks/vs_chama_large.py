@@ -1,6 +1,7 @@
 """The ``--large`` part of `vs_chama` (``python benchmarks/vs_chama.py --large [--huge]``):
 bip-benders against bip and chama on the halls of ~10⁴–10⁶ collapsed rows, each run in its own
-memory-capped process, and their report ``results/vs_chama_large.md``.
+memory-capped process, and their report ``results/vs_chama_large.md`` (with ``--huge-only``,
+``results/vs_chama_huge.md``: a run of the ~10⁶-row hall alone leaves the full table alone).
 
 The instances (`vs_chama.hall`, `LARGE`, `HUGE`), the timed runs (`run_camplan`,
 `run_chama`) and the verdict of a row (`benders_result`) are `vs_chama`'s; this module holds
@@ -168,7 +169,8 @@ def main_large(args: argparse.Namespace) -> None:
 
 def write_large(args: argparse.Namespace, rows: list, verdicts: list, minutes: float,
                 pending: list[str]) -> None:
-    """results/vs_chama_large.md from the halls run so far (``pending``: not yet run)."""
+    """results/vs_chama_large.md (vs_chama_huge.md with ``--huge-only``) from the halls run so
+    far (``pending``: not yet run)."""
     if chama_installed():
         import chama
         import pyomo.version
@@ -212,8 +214,9 @@ def write_large(args: argparse.Namespace, rows: list, verdicts: list, minutes: f
         f"{sum(met)} of {len(met)} judged instances. Where two sides proved "
         "an optimum it is the same one, unless the row says otherwise.",
     ])
-    write_result("vs_chama_large.md", "bip-benders vs bip and chama at 10⁴–10⁶ rows", body,
-                 SCRIPT)
+    name, rows_named = (("vs_chama_huge.md", "~10⁶") if args.huge_only
+                        else ("vs_chama_large.md", "10⁴–10⁶"))
+    write_result(name, f"bip-benders vs bip and chama at {rows_named} rows", body, SCRIPT)
 
 
 def flag(args: argparse.Namespace) -> str:
