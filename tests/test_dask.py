@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -12,9 +13,11 @@ import pytest
 import camplan
 from camplan.solvers import solve
 from camplan.visibility import ShardedMatrix
-from camplan.visibility.cluster import client_from_options
+from camplan.visibility.cluster import WORKER_ENVIRONMENT_UNSET, client_from_options
 
 ROOT = Path(__file__).resolve().parents[1]
+#: read at collection, before any cluster's nanny has set variables in this process
+CALLER_ENVIRONMENT = {name: os.environ.get(name) for name in WORKER_ENVIRONMENT_UNSET}
 
 
 @pytest.fixture(scope="module")
@@ -39,6 +42,21 @@ def assert_same(a, b):
     for x, y in ((a.indptr, b.indptr), (a.indices, b.indices), (a.data, b.data)):
         assert x.dtype == y.dtype
         np.testing.assert_array_equal(x, y)
+
+
+def _worker_settings() -> tuple:
+    import dask
+
+    return ({name: os.environ.get(name) for name in WORKER_ENVIRONMENT_UNSET},
+            dask.config.get("distributed.worker.profile.enabled"))
+
+
+def test_local_cluster_workers_run_without_profiler_and_with_the_callers_malloc(client):
+    # not Dask's MALLOC_TRIM_THRESHOLD_=65536, which turns off glibc's adaptive mmap
+    # threshold (a page fault for every page of every array above 128 KiB)
+    for environment, profiling in client.run(_worker_settings).values():
+        assert environment == CALLER_ENVIRONMENT
+        assert profiling is False
 
 
 def test_matrix_on_the_cluster_equals_serial(client, study, serial):

@@ -23,6 +23,14 @@ from camplan import interrupt
 from camplan.visibility.matrix import BuildStats
 from camplan.visibility.tiles import BuildContext, Tile, TileResult, run_tile
 
+#: Environment variables the LocalCluster's workers do not get from Dask (None: not set, so a
+#: worker has the caller's). Dask starts workers with MALLOC_TRIM_THRESHOLD_=65536, to hand
+#: freed memory back to the system at once; but any explicit threshold turns off glibc's
+#: adaptive mmap threshold, so every array above 128 KiB is mapped afresh and page-faulted
+#: in: on the 20×20 district about 100 k faults and 0.2–0.3 s of system time per worker and
+#: build, ~5 % of the wall time. Left to adapt: ~12 k faults, ~10 MB more peak per worker.
+WORKER_ENVIRONMENT_UNSET = ("MALLOC_TRIM_THRESHOLD_",)
+
 
 @contextmanager
 def client_from_options(workers: int | None = None, scheduler: str | None = None,
@@ -31,7 +39,9 @@ def client_from_options(workers: int | None = None, scheduler: str | None = None
     processes) or ``--scheduler ADDRESS`` (an existing cluster), or None when neither is
     given; close what was opened on exit. ``memory_limit`` (e.g. ``"1GB"``) is per worker.
     The LocalCluster's workers run without Dask's statistical profiler (its dashboard page
-    stays empty); an existing cluster keeps its own configuration.
+    stays empty) and without the variables of
+    :data:`WORKER_ENVIRONMENT_UNSET`; an existing cluster keeps its own
+    configuration.
 
     Raises ``ValueError`` for both options at once or a worker count below 1."""
     if workers is not None and scheduler is not None:
@@ -50,9 +60,11 @@ def client_from_options(workers: int | None = None, scheduler: str | None = None
         raise ValueError(f"--workers must be at least 1, got {workers}")
     import dask
 
-    # the workers' statistical profiler (a stack sample every 10 ms, for the dashboard's
-    # profile page) costs each worker about 2 % of a core, idle or busy, here
-    with dask.config.set({"distributed.worker.profile.enabled": False}):  # given to the nannies
+    # The workers' statistical profiler (a stack sample every 10 ms, for the dashboard's
+    # profile page) costs each worker about 2 % of a core, idle or busy, here.
+    with dask.config.set({"distributed.worker.profile.enabled": False,  # given to the nannies
+                          **{f"distributed.nanny.pre-spawn-environ.{name}": None
+                             for name in WORKER_ENVIRONMENT_UNSET}}):
         cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
                                memory_limit=memory_limit or "auto", dashboard_address=":0")
     with cluster, Client(cluster) as client:
