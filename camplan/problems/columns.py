@@ -7,10 +7,14 @@ O(nnz of one block) + O(N + M) (plus `ShardColumns`' bounded cache).
 
 A source is a list of blocks, each covering the candidates [cam_lo, cam_hi) × some target
 rows; every non-zero of A lies in exactly one block, and a block holds its entries sorted by
-(candidate, target row). Blocks come in order of (cam_lo, first row), so the entries of one
-column are met in increasing row order — the order of the in-memory CSC, which makes sums
-over a column bit for bit the same as in memory.
+(candidate, target row). The blocks tile A: two blocks' candidate ranges are equal or
+disjoint, and blocks sharing a range hold disjoint target rows (a grid of candidate ×
+target tiles). Blocks come in order of (cam_lo, first row), so the entries of one column
+are met in increasing row order — the order of the in-memory CSC, which makes sums over a
+column bit for bit the same as in memory.
 
+`CsrColumns` cuts an in-memory matrix into such blocks (an in-memory matrix read through
+the streamed code paths: the tests' out-of-core leg, `reachability.max_coverage`).
 `ShardColumns` is the source of a sharded visibility matrix (duck-typed: ``shape``,
 ``manifest["shards"]`` with ``cam_lo``/``cam_hi``/``nnz`` and ``read_shard(i)`` → rows, cols,
 data-or-None), with the same value rule as an in-memory problem: 1 where visible (and pixel
@@ -23,8 +27,9 @@ from collections.abc import Iterator
 from typing import Any, NamedTuple
 
 import numpy as np
+import scipy.sparse as sp
 
-__all__ = ["Block", "ColumnSource", "ShardColumns"]
+__all__ = ["Block", "ColumnSource", "CsrColumns", "ShardColumns"]
 
 
 class Block(NamedTuple):
@@ -93,6 +98,40 @@ class ColumnSource:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(shape={self.shape}, blocks={len(self.cam_ranges)})"
+
+
+class CsrColumns(ColumnSource):
+    """An in-memory (M, N) matrix as blocks of ``width`` candidates × ``row_blocks`` equal
+    ranges of target rows (module docstring); entries as stored (in (0, 1]), zeros dropped."""
+
+    def __init__(self, matrix: Any, width: int | None = None, row_blocks: int = 1) -> None:
+        csc = sp.csc_matrix(matrix, dtype=np.float64)
+        csc.eliminate_zeros()
+        csc.sort_indices()
+        self.csc = csc
+        self.shape = tuple(int(v) for v in csc.shape)
+        n_targets, n_candidates = self.shape
+        width = max(1, int(width or n_candidates or 1))
+        starts = np.arange(0, n_candidates, width, dtype=np.int64)
+        ranges = np.stack([starts, np.minimum(starts + width, n_candidates)], axis=1)
+        self.row_edges = np.linspace(0, n_targets, max(1, int(row_blocks)) + 1).astype(np.int64)
+        n_rows = self.row_edges.size - 1
+        self.cam_ranges = np.repeat(ranges, n_rows, axis=0).reshape(-1, 2)
+        self.fractional = bool(csc.nnz and np.any(csc.data < 1))
+
+    @property
+    def nnz(self) -> int:
+        return int(self.csc.nnz)
+
+    def read(self, index: int) -> Block:
+        lo, hi = (int(v) for v in self.cam_ranges[index])
+        part = index % (self.row_edges.size - 1)
+        first, last = self.row_edges[part], self.row_edges[part + 1]
+        tile = self.csc[first:last, lo:hi].tocsc()
+        tile.sort_indices()
+        cols = np.repeat(np.arange(lo, hi, dtype=np.int32), np.diff(tile.indptr))
+        return Block(lo, hi, (tile.indices + first).astype(np.int32), cols,
+                     np.array(tile.data, np.float64))
 
 
 class ShardColumns(ColumnSource):

@@ -15,8 +15,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["addition_delta", "apply_column", "apply_move", "column_counts", "covered_value",
-           "jit", "jit_inline", "move_delta", "new_rng", "score"]
+__all__ = ["addition_delta", "apply_column", "apply_column_from", "apply_move", "column_counts",
+           "covered_value", "jit", "jit_inline", "move_delta", "new_rng", "removal_delta_from",
+           "score"]
 
 jit = numba.njit(cache=True, nogil=True)
 jit_inline = numba.njit(cache=True, nogil=True, inline="always")
@@ -79,7 +80,15 @@ def covered_value(counts, row_value, threshold):
 @jit_inline
 def apply_column(column, sign, counts, row_value, threshold, col_ptr, col_rows, col_vals):
     """Add (sign +1) or remove (−1) one camera's column from ``counts``; returns ΔW."""
-    delta = 0.0
+    return apply_column_from(0.0, column, sign, counts, row_value, threshold, col_ptr,
+                             col_rows, col_vals)
+
+
+@jit_inline
+def apply_column_from(delta, column, sign, counts, row_value, threshold, col_ptr, col_rows,
+                      col_vals):
+    """`apply_column` returning ``delta`` + ΔW, summed in row order: a column split over
+    blocks (`camplan.solvers._gains.StreamedColumns`) sums to the same float as in memory."""
     for p in range(col_ptr[column], col_ptr[column + 1]):
         j = col_rows[p]
         before = counts[j]
@@ -87,6 +96,22 @@ def apply_column(column, sign, counts, row_value, threshold, col_ptr, col_rows, 
         counts[j] = after
         # Branch-free: crossings are frequent and unpredictable for small k.
         delta += row_value[j] * (np.float64(after >= threshold) - np.float64(before >= threshold))
+    return delta
+
+
+@jit_inline
+def removal_delta_from(delta, column, counts, row_value, threshold, col_ptr, col_rows,
+                       col_vals):
+    """``delta`` + ΔW of removing ``column`` (counts untouched): `move_delta` (column, −1)
+    with the same arithmetic in the same row order, so a column split over blocks sums to
+    the same float as in memory."""
+    for p in range(col_ptr[column], col_ptr[column + 1]):
+        j = col_rows[p]
+        after = counts[j] - col_vals[p]
+        was = counts[j] >= threshold
+        now = after >= threshold
+        if was != now:
+            delta += row_value[j] if now else -row_value[j]
     return delta
 
 

@@ -10,10 +10,12 @@ candidate i is Σ_j r_j (min(c_j + a_ji, k) − c_j) over the samples not yet co
   call reads the blocks holding the candidates asked for, one block at a time (memory O(nnz of
   one block) + O(N + M)), so callers ask for many candidates at once (``width`` > 1).
 
-Both sum a column's entries in row order from 0, so they return the same floats and greedy
-makes the same choices from either. ``entries`` counts the non-zeros read for gains (the
-work behind the evaluation counts), ``blocks_read`` the blocks visited (streamed only; from
-disk or `ShardColumns`' cache).
+Both also add or remove a chosen column (`Columns.apply`) and give the ΔW of removing one
+(`Columns.removal_delta`, greedy's MIN prune). Both sum a column's entries in row order
+from 0 — a column split over blocks carries its running sum from block to block — so they
+return the same floats and greedy makes the same choices from either. ``entries`` counts
+the non-zeros read for gains (the work behind the evaluation counts), ``blocks_read`` the
+blocks visited (streamed only; from disk or `ShardColumns`' cache).
 """
 
 from __future__ import annotations
@@ -24,7 +26,13 @@ import numpy as np
 
 from camplan.problems import Problem
 from camplan.solvers import _coverage as cov
-from camplan.solvers._counts import apply_column, jit, jit_inline
+from camplan.solvers._counts import (
+    apply_column,
+    apply_column_from,
+    jit,
+    jit_inline,
+    removal_delta_from,
+)
 
 __all__ = ["Columns", "MemoryColumns", "Stopped", "StreamedColumns", "add_surrogate_gains",
            "columns_of", "surrogate_gain", "surrogate_gains", "warm_up_kernels"]
@@ -77,6 +85,10 @@ def warm_up_kernels() -> None:
                         model.k, model.threshold, *model.columns)
     surrogate_gain(1, state.counts, scoring.row_value, model.k, model.threshold,
                    *model.columns)
+    removal_delta_from(0.0, 0, state.counts, scoring.row_value, model.threshold,
+                       *model.columns)
+    apply_column_from(0.0, 1, 1.0, state.counts.copy(), scoring.row_value, model.threshold,
+                      *model.columns)
 
 
 
@@ -102,7 +114,8 @@ class Columns:
     @property
     def work(self) -> dict[str, int]:
         """``evaluations`` (single-candidate gains), ``entries`` (non-zeros they read) and
-        ``blocks_read`` (blocks read from an out-of-core source, additions included)."""
+        ``blocks_read`` (blocks read from an out-of-core source, additions and the prune
+        included)."""
         return {"evaluations": self.evaluations, "entries": self.entries,
                 "blocks_read": self.blocks_read}
 
@@ -118,6 +131,11 @@ class Columns:
 
     def apply(self, candidate: int, sign: float, counts: np.ndarray) -> float:
         """Add (+1) or remove (−1) ``candidate``'s column from ``counts``; returns ΔW."""
+        raise NotImplementedError
+
+    def removal_delta(self, candidate: int, counts: np.ndarray) -> float:
+        """ΔW (≤ 0) of removing the chosen ``candidate`` from ``counts`` (left untouched):
+        greedy's MIN prune."""
         raise NotImplementedError
 
 
@@ -146,6 +164,10 @@ class MemoryColumns(Columns):
     def apply(self, candidate: int, sign: float, counts: np.ndarray) -> float:
         return apply_column(candidate, sign, counts, self.row_value, self.model.threshold,
                             *self.model.columns)
+
+    def removal_delta(self, candidate: int, counts: np.ndarray) -> float:
+        return removal_delta_from(0.0, candidate, counts, self.row_value,
+                                  self.model.threshold, *self.model.columns)
 
 
 class StreamedColumns(Columns):
@@ -179,14 +201,27 @@ class StreamedColumns(Columns):
             self.blocks_read += 1
             yield block
 
-    def apply(self, candidate: int, sign: float, counts: np.ndarray) -> float:
+    def _column(self, candidate: int):
+        """(ptr (2,), rows, vals) of ``candidate``'s entries in each block holding it, in
+        row order."""
         mask = np.zeros(self.model.n_candidates, bool)
         mask[candidate] = True
-        delta = 0.0
         for block in self._blocks(mask):
             ptr = np.searchsorted(block.cols, [candidate, candidate + 1]).astype(np.int64)
-            delta += apply_column(0, sign, counts, self.row_value, self.model.threshold, ptr,
-                                  block.rows, block.vals)
+            yield ptr, block.rows, block.vals
+
+    def apply(self, candidate: int, sign: float, counts: np.ndarray) -> float:
+        delta = 0.0
+        for column in self._column(candidate):
+            delta = apply_column_from(delta, 0, sign, counts, self.row_value,
+                                      self.model.threshold, *column)
+        return delta
+
+    def removal_delta(self, candidate: int, counts: np.ndarray) -> float:
+        delta = 0.0
+        for column in self._column(candidate):
+            delta = removal_delta_from(delta, 0, counts, self.row_value, self.model.threshold,
+                                       *column)
         return delta
 
 

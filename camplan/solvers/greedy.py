@@ -142,9 +142,6 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
     scoring = model.scoring(problem)
     clock = clock or Clock(None)
     use_ratio = _use_ratio(problem, cost_benefit)
-    columns = model.columns
-    row_value = scoring.row_value
-    threshold = model.threshold
     costs = model.costs
     state = GreedyState(problem, model, scoring, clock)
     packing, counts, order, add = state.packing, state.counts, state.order, state.add
@@ -202,15 +199,18 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
             trace.append((clock.elapsed(), objective(), None))
 
     # Exactly-one groups nothing filled: their member with the largest surrogate gain.
-    for group in np.flatnonzero(packing.unserved):
-        members = packing.exactly_one_rows.indices[
-            packing.exactly_one_rows.indptr[group]:packing.exactly_one_rows.indptr[group + 1]]
-        members = np.array([m for m in members if packing.is_eligible(int(m))], np.int64)
-        if not members.size:
-            continue
-        gains = reader.gains_of(members, counts)
-        add(int(members[np.lexsort((members, -gains))[0]]))
-        prefix_values.append(objective())
+    try:
+        for group in np.flatnonzero(packing.unserved):
+            members = packing.exactly_one_rows.indices[
+                packing.exactly_one_rows.indptr[group]:packing.exactly_one_rows.indptr[group + 1]]
+            members = np.array([m for m in members if packing.is_eligible(int(m))], np.int64)
+            if not members.size:
+                continue
+            gains = reader.gains_of(members, counts)
+            add(int(members[np.lexsort((members, -gains))[0]]))
+            prefix_values.append(objective())
+    except Stopped:
+        stopped = clock.stop_status()
 
     n_forced = int(model.forced.sum())
     chosen_order = list(order)
@@ -223,11 +223,14 @@ def greedy_placement(problem: Problem, lazy: bool = True, cost_benefit: bool | N
         removable = [c for c in order[n_forced:] if model.signature[c] == -1]
         # Most expensive first, then the latest added.
         position = {c: i for i, c in enumerate(order)}
-        for candidate in sorted(removable, key=lambda c: (-costs[c], -position[c])):
-            change = cov.move_delta(candidate, -1, counts, row_value, threshold, *columns)
-            if state.covered + change >= scoring.feasible_from:
-                state.remove(candidate)
-                chosen_order.remove(candidate)
+        try:  # out of core, a stop ends the prune: what is left still meets the requirement
+            for candidate in sorted(removable, key=lambda c: (-costs[c], -position[c])):
+                if state.covered + reader.removal_delta(candidate, counts) \
+                        >= scoring.feasible_from:
+                    state.remove(candidate)
+                    chosen_order.remove(candidate)
+        except Stopped:
+            stopped = clock.stop_status()
     if is_min:
         trace.append((clock.elapsed(), float(costs[chosen_order].sum()) if met else None, None))
     chosen = np.array(sorted(chosen_order), np.int64)
@@ -305,8 +308,9 @@ class Greedy(cov.SearchSolver):
     max_iterations:
         Stop after this many additions (the placement so far is returned).
 
-    An out-of-core problem (FIX, no exactly-one groups) is solved from its blocks
-    (`camplan.solvers._gains.StreamedColumns`) with the same placement as in memory.
+    An out-of-core problem (FIX or MIN, any of its features) is solved from its blocks
+    (`camplan.solvers._gains.StreamedColumns`: gains, additions and the prune's removal
+    deltas) with the same placement as in memory.
 
     ``info``: ``evaluations`` (single-candidate gain evaluations), ``entries`` (non-zeros
     they read), ``blocks_read`` (out of core), ``order`` (additions in order), ``lazy``.
@@ -324,14 +328,6 @@ class Greedy(cov.SearchSolver):
         self.cost_benefit = cost_benefit
         self.prune = bool(prune)
         self.max_iterations = max_iterations
-
-    @classmethod
-    def supports(cls, problem: Problem) -> tuple[bool, str]:
-        """As `Solver.supports`; out of core only FIX without exactly-one groups."""
-        if problem.out_of_core and (problem.sense == "min" or problem.exactly_one.shape[0]):
-            return False, (f"solver {cls.name!r} solves an out-of-core problem only for FIX "
-                           "without exactly-one groups")
-        return super().supports(problem)
 
     def _solve(self, problem: Problem, time_limit: float | None, seed: int,
                clock: Clock) -> SolveResult:
