@@ -138,7 +138,7 @@ def optimize(
 
     check_solver(solver)
     sharded = matrix is not None and matrix.is_dir()
-    if sharded and solver not in ("auto", *out_of_core_solvers()):
+    if sharded and solver not in out_of_core_solvers():
         fail(f"--solver: {solver}: cannot solve from a shard folder (the matrix stays out of "
              f"core); use {', '.join(out_of_core_solvers())}")
     if bound is not None and bound not in ("lp", "sdp"):
@@ -156,10 +156,6 @@ def optimize(
         vm = (build_matrix(study, client=client) if matrix is None
               else saved_matrix(matrix, study))
         problem = make_problem(study, vm, cameras, coverage, k, drop_unreachable)
-        if sharded and solver == "auto":  # the portfolio's members need the matrix in memory
-            solver = "greedy"
-            progress_line("solving out of core with greedy (auto's portfolio needs the "
-                          "matrix in memory)")
         late = problem_warnings(problem, problem.cameras if problem.sense == "fix" else None)
         warn_all(late)
         warnings += late
@@ -167,6 +163,8 @@ def optimize(
                             _progress_printer(as_json))
         if interrupt.requested():
             _stopped(result)
+        if result is not None and "out_of_core" in result.info:  # auto says what it ran
+            progress_line(result.info["out_of_core"])
         summary = optimize_summary(study, solver, problem, result, samples, seed, warnings)
         if not result.has_placement:
             if as_json:

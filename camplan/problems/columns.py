@@ -1,9 +1,11 @@
 """Coverage matrices kept out of core: a `ColumnSource` yields the (M, N) matrix A block by block.
 
 A `Problem` whose ``matrix`` is a `ColumnSource` never holds A in memory: its evaluation
-(`Problem.coverage_counts`, the objective, feasibility) and the solvers that take the feature
-``out_of_core`` (greedy, stochastic-greedy, randgreedi) read one block at a time, so memory is
-O(nnz of one block) + O(N + M) (plus `ShardColumns`' bounded cache).
+(`Problem.coverage_counts`, the objective, feasibility), its reachability check
+(`reachability.max_coverage`) and the solvers that take the feature ``out_of_core`` (greedy
+for FIX and MIN, stochastic-greedy and randgreedi for FIX, auto by running greedy) read one
+block at a time, so memory is O(nnz of one block) + O(N + M) (plus `ShardColumns`' bounded
+cache).
 
 A source is a list of blocks, each covering the candidates [cam_lo, cam_hi) × some target
 rows; every non-zero of A lies in exactly one block, and a block holds its entries sorted by
@@ -14,7 +16,10 @@ are met in increasing row order — the order of the in-memory CSC, which makes 
 column bit for bit the same as in memory.
 
 `CsrColumns` cuts an in-memory matrix into such blocks (an in-memory matrix read through
-the streamed code paths: the tests' out-of-core leg, `reachability.max_coverage`).
+the streamed code paths: the tests' out-of-core leg, `reachability.max_coverage`);
+`RowSubset` keeps some target rows of a source (`Problem.select_targets`, so
+`Problem.drop_unreachable` works out of core).
+
 `ShardColumns` is the source of a sharded visibility matrix (duck-typed: ``shape``,
 ``manifest["shards"]`` with ``cam_lo``/``cam_hi``/``nnz`` and ``read_shard(i)`` → rows, cols,
 data-or-None), with the same value rule as an in-memory problem: 1 where visible (and pixel
@@ -29,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["Block", "ColumnSource", "CsrColumns", "ShardColumns"]
+__all__ = ["Block", "ColumnSource", "CsrColumns", "RowSubset", "ShardColumns"]
 
 
 class Block(NamedTuple):
@@ -89,6 +94,11 @@ class ColumnSource:
                                minlength=self.shape[0])
         return out
 
+    def select_rows(self, rows: Any) -> ColumnSource:
+        """The source of A[rows] for increasing target ``rows`` (so that every column keeps
+        its row order), read through this one (`RowSubset`)."""
+        return RowSubset(self, rows)
+
     def row_counts(self) -> np.ndarray:
         """(M,) int64: the non-zeros of each target row (how many candidates see it), streamed."""
         counts = np.zeros(self.shape[0], dtype=np.int64)
@@ -132,6 +142,31 @@ class CsrColumns(ColumnSource):
         cols = np.repeat(np.arange(lo, hi, dtype=np.int32), np.diff(tile.indptr))
         return Block(lo, hi, (tile.indices + first).astype(np.int32), cols,
                      np.array(tile.data, np.float64))
+
+
+class RowSubset(ColumnSource):
+    """The rows ``rows`` (strictly increasing indices) of another source, renumbered 0, 1, …;
+    memory O(M) for the renumbering."""
+
+    def __init__(self, source: ColumnSource, rows: Any) -> None:
+        rows = np.asarray(rows, dtype=np.int64).ravel()
+        if rows.size and (np.any(np.diff(rows) <= 0) or rows[0] < 0
+                          or rows[-1] >= source.shape[0]):
+            raise ValueError(f"an out-of-core matrix selects strictly increasing rows in "
+                             f"[0, {source.shape[0]})")
+        self.source = source
+        self.renumber = np.full(source.shape[0], -1, np.int64)
+        self.renumber[rows] = np.arange(rows.size)
+        self.shape = (int(rows.size), int(source.shape[1]))
+        self.cam_ranges = source.cam_ranges
+        self.fractional = source.fractional
+
+    def read(self, index: int) -> Block:
+        block = self.source.read(index)
+        rows = self.renumber[block.rows]
+        keep = rows >= 0
+        return Block(block.cam_lo, block.cam_hi, rows[keep].astype(np.int32),
+                     block.cols[keep], block.vals[keep])
 
 
 class ShardColumns(ColumnSource):

@@ -477,7 +477,7 @@ class Problem:
         """A new problem over a subset of the target rows (indices into this problem)."""
         rows = np.asarray(rows, dtype=np.int64)
         return self.replace(
-            matrix=self.matrix[rows],
+            matrix=self.matrix.select_rows(rows) if self.out_of_core else self.matrix[rows],
             weights=self.weights[rows],
             tracking=None if self.tracking is None else self.tracking.select_rows(rows),
             target_positions=None if self.target_positions is None else self.target_positions[rows],

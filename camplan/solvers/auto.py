@@ -12,6 +12,10 @@
    candidate and bip-benders' by far at 9.4 and beyond), else ``bip``;
 4. the bound: the exact member's proven bound, or the LP relaxation's when it has none.
 
+**Out of core** (a `ColumnSource` matrix, e.g. a sharded visibility matrix): the heuristic,
+the exact member and the LP need the matrix in memory, so auto runs ``greedy`` alone (it
+reads the blocks) and says so: ``info["out_of_core"]`` and the message.
+
 **The rule of the budget.** With a time limit and ``bip`` as the exact member, the proof
 never waits for the heuristic: bip starts right after greedy (warm-started from greedy's
 placement) with the *whole* remaining budget, the heuristic runs beside it in a second
@@ -71,6 +75,11 @@ INTERRUPTED_LP_NONZEROS = 20_000
 INTERRUPT_GRACE = 0.1
 #: Seconds between checks for a stop request while waiting for bip's thread.
 POLL = 0.05
+#: The one member that reads an out-of-core matrix (module docstring).
+OUT_OF_CORE = "greedy"
+#: What auto says (``info["out_of_core"]``, the message) when it runs it alone.
+OUT_OF_CORE_NOTE = (f"out of core: auto ran {OUT_OF_CORE} alone (its other members and the "
+                    "LP bound need the matrix in memory)")
 #: The heuristic's default share of the budget beside bip (its own thread) and before
 #: bip-benders (which waits for it).
 SHARE_BESIDE = 0.6
@@ -97,7 +106,8 @@ class Auto(Solver):
     """
 
     name = "auto"
-    capabilities = Capabilities(senses=frozenset({"min", "fix"}), features=Problem.FEATURES,
+    capabilities = Capabilities(senses=frozenset({"min", "fix"}),
+                                features=Problem.FEATURES | {"out_of_core"},
                                 exact=True, has_bound=True, randomized=RANDOMIZED)
 
     def __init__(self, heuristic: str | None = "annealing", heuristic_share: float | None = None,
@@ -116,6 +126,16 @@ class Auto(Solver):
         self.benders_ratio = float(benders_ratio)
         self.heuristic_options = dict(heuristic_options or {})
         self.exact_options = dict(exact_options or {})
+
+    @classmethod
+    def supports(cls, problem: Problem) -> tuple[bool, str]:
+        """As `Solver.supports`; an out-of-core problem as its member `OUT_OF_CORE` does."""
+        if problem.out_of_core:
+            from camplan.solvers import get_solver
+
+            ok, why = get_solver(OUT_OF_CORE).supports(problem)
+            return ok, why and f"solver {cls.name!r} runs {OUT_OF_CORE!r} out of core: {why}"
+        return super().supports(problem)
 
     def prepare(self) -> None:
         """The members' own preparation (compiling the heuristics' numba kernels), before
@@ -150,8 +170,10 @@ class Auto(Solver):
                clock: Clock) -> SolveResult:
         from camplan.solvers import get_solver
 
-        fix = problem.sense == "fix"
         portfolio = _Portfolio(problem, clock)
+        if problem.out_of_core:  # the one member that reads blocks, with the whole budget
+            portfolio.run(OUT_OF_CORE, get_solver(OUT_OF_CORE)(), clock.remaining(), seed)
+            return self._answer(problem, clock, portfolio, None, OUT_OF_CORE_NOTE)
         greedy = get_solver("greedy")
         if greedy.supports(problem)[0]:
             portfolio.run("greedy", greedy(), None, seed)
@@ -194,9 +216,15 @@ class Auto(Solver):
             # a quick LP runs to its end even when the budget is spent (on a loaded machine
             # the exact member may stop before its root bound): the portfolio owes a bound
             portfolio.lp_bound(None if quick else clock.remaining())
+        return self._answer(problem, clock, portfolio, exact_name)
 
+    def _answer(self, problem: Problem, clock: Clock, portfolio: _Portfolio,
+                exact_name: str | None, note: str = "") -> SolveResult:
+        """The portfolio's result: its best placement, tightest bound, status and who found
+        what (module docstring); ``note`` goes to ``info["out_of_core"]`` and the message."""
+        fix = problem.sense == "fix"
         best = portfolio.best
-        exact = portfolio.results.get(exact_name)
+        exact = portfolio.results.get(exact_name) if exact_name else None
         if portfolio.proven_infeasible:
             status = "infeasible"
         elif best is None:
@@ -223,12 +251,15 @@ class Auto(Solver):
             "improvements": _summary(improvements),
             "improvement_log": improvements,
         }
+        if note:
+            info["out_of_core"] = note
         for name, result in portfolio.results.items():
             info[f"{name}_objective"] = result.objective
             info[f"{name}_status"] = result.status
             info[f"{name}_seconds"] = result.seconds
-        message = "; ".join(f"{name}: {result.message}" for name, result in
-                            portfolio.results.items() if result.message)
+        message = "; ".join([note] * bool(note) + [
+            f"{name}: {result.message}" for name, result in portfolio.results.items()
+            if result.message])
         return self.finish(problem, clock, None if best is None else best.chosen, status,
                            portfolio.bound, trace, message, info)
 
