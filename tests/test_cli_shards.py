@@ -18,6 +18,7 @@ from camplan.visibility import ShardedMatrix
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "environments" / "lab.yaml"
+SHOP = ROOT / "environments" / "shop_dxf.yaml"  # a MIN study: coverage p = 0.9, k = 1
 runner = CliRunner()
 
 
@@ -43,7 +44,7 @@ def test_shards_from_the_cli_hold_the_in_memory_matrix_and_optimize_solves_them(
                   "--samples", "2000"])
     theirs = _json(["optimize", str(LAB), "--matrix", str(saved), "--solver", "greedy",
                     "--out", str(tmp_path / "b"), "--samples", "2000"])
-    assert ours["solver"] == "greedy" and ours["problem"].endswith("out_of_core)")
+    assert ours["solver"] == "auto" and ours["problem"].endswith("out_of_core)")
     assert ours["chosen"] == theirs["chosen"] and ours["objective"] == theirs["objective"]
     assert ours["eta"] == theirs["eta"]
     assert (tmp_path / "a" / "placement.yaml").exists()
@@ -70,7 +71,7 @@ def test_bad_uses_of_shards_fail_with_one_line_and_write_nothing(tmp_path):
         (["optimize", str(LAB), "--matrix", str(shards), "--solver", "bip",
           "--out", str(tmp_path / "out")],
          "--solver: bip: cannot solve from a shard folder (the matrix stays out of core); "
-         "use greedy, randgreedi, stochastic-greedy"),
+         "use auto, greedy, randgreedi, stochastic-greedy"),
         (["optimize", str(LAB), "--matrix", str(not_shards), "--out", str(tmp_path / "out")],
          f"--matrix: {not_shards}: manifest.json: not a camplan shard folder"),
     ]
@@ -97,3 +98,37 @@ def test_a_sharded_matrix_counts_and_warns_as_the_in_memory_one(tmp_path):
                                   np.diff(in_memory.matrix.tocsr().indptr))
     assert problem_warnings(problem, 7) == problem_warnings(in_memory, 7) != []
     assert sharded.summary()["unseen_targets"] == vm.summary()["unseen_targets"] > 0
+
+
+def test_optimize_solves_a_min_study_out_of_core_with_the_in_memory_answer(tmp_path):
+    shards, saved = tmp_path / "shards", tmp_path / "m.npz"
+    # small tiles: the shards split the candidates, as a matrix too large for memory would be
+    camplan.load_study(SHOP).visibility(progress=False, workers=1, shard_dir=shards,
+                                        tile_pairs=20_000)
+    assert runner.invoke(app, ["visibility", str(SHOP), "--save", str(saved)]).exit_code == 0
+    assert len(ShardedMatrix(shards).manifest["shards"]) > 4
+    runs = 0
+    for options in ([], ["--k", "2", "--coverage", "0.5"], ["--coverage", "0.8"]):
+        common = ["--samples", "1000", *options]
+        ours = _json(["optimize", str(SHOP), "--matrix", str(shards),
+                      "--out", str(tmp_path / f"a{runs}"), *common])
+        theirs = _json(["optimize", str(SHOP), "--matrix", str(saved), "--solver", "greedy",
+                        "--out", str(tmp_path / f"b{runs}"), *common])
+        runs += 1
+        assert ours["sense"] == "min" and ours["problem"].endswith("out_of_core)")
+        for key in ("chosen", "objective", "status", "k", "eta"):
+            assert ours[key] == theirs[key], (options, key)
+    # auto says on stderr that it ran greedy alone
+    shown = runner.invoke(app, ["optimize", str(SHOP), "--matrix", str(shards),
+                                "--out", str(tmp_path / "shown"), "--samples", "1000"])
+    assert shown.exit_code == 0 and "auto ran greedy alone" in shown.stderr
+    # p above what any placement reaches: proven infeasible, the same one line either way
+    lines = []
+    for matrix in (shards, saved):
+        failed = runner.invoke(app, ["optimize", str(SHOP), "--matrix", str(matrix),
+                                     "--coverage", "0.99", "--out", str(tmp_path / "none")])
+        assert failed.exit_code == 1, failed.output
+        lines.append([line for line in failed.stderr.splitlines()
+                      if line.startswith("camplan:") and "warning" not in line])
+    assert lines[0] == lines[1] and len(lines[0]) == 1 and "proven" in lines[0][0]
+    assert not (tmp_path / "none").exists()

@@ -27,8 +27,12 @@ STUDIES = ["lab", "shop_dxf", "hallway"]
 #: span tiles), and tiles of one candidate × a block of targets (columns span several shards).
 LAYOUTS = {"wide": {"lab": 40_000, "shop_dxf": 40_000, "hallway": 40_000},
            "tall": {"lab": 1_000, "shop_dxf": 300, "hallway": 500}}
-#: (k, coverage, drop_unreachable): p < 1, and p = 1 once the unreachable samples are dropped.
-CASES = [(1, 0.5, False), (2, 0.9, False), (1, 1.0, True), (2, 1.0, True)]
+#: (k, coverage, drop_unreachable, location groups): p < 1, and p = 1 once the unreachable
+#: samples are dropped — with one camera per location greedy gets stuck there (status
+#: "error", in memory as out of core; so on shop_dxf at k = 2, p = 0.9), without it reaches
+#: p = 1.
+CASES = [(1, 0.5, False, True), (2, 0.9, False, True), (1, 1.0, True, True),
+         (2, 1.0, True, True), (1, 1.0, True, False), (2, 1.0, True, False)]
 
 
 @functools.cache
@@ -56,27 +60,31 @@ def sharded(tmp_path_factory):
     return get
 
 
-def _problems(name: str, matrix, k: int, coverage: float, drop: bool):
-    problem = study(name).problem(matrix, sense="min", k=k, coverage=coverage)
+def _problems(name: str, matrix, k: int, coverage: float, drop: bool, grouped: bool = True):
+    options = {} if grouped else {"groups": None}
+    problem = study(name).problem(matrix, sense="min", k=k, coverage=coverage, **options)
     return problem.drop_unreachable() if drop else problem
 
 
 @functools.cache
-def _greedy_in_memory(name: str, k: int, coverage: float, drop: bool):
-    return solve(_problems(name, in_memory(name), k, coverage, drop), "greedy")
+def _greedy_in_memory(name: str, k: int, coverage: float, drop: bool, grouped: bool = True):
+    return solve(_problems(name, in_memory(name), k, coverage, drop, grouped), "greedy")
 
 
 @pytest.mark.parametrize("layout", sorted(LAYOUTS))
-@pytest.mark.parametrize(("k", "coverage", "drop"), CASES)
+@pytest.mark.parametrize(("k", "coverage", "drop", "grouped"), CASES)
 @pytest.mark.parametrize("name", STUDIES)
-def test_min_out_of_core_is_the_in_memory_answer(sharded, name, k, coverage, drop, layout):
+def test_min_out_of_core_is_the_in_memory_answer(sharded, name, k, coverage, drop, grouped,
+                                                 layout):
     shards = sharded(name, layout)
-    problem = _problems(name, shards, k, coverage, drop)
-    assert problem.out_of_core and problem.groups.shape[0] > 0  # one camera per location
+    problem = _problems(name, shards, k, coverage, drop, grouped)
+    assert problem.out_of_core and (problem.groups.shape[0] > 0) == grouped
     if layout == "tall":
         ranges = {(s["cam_lo"], s["cam_hi"]) for s in shards.manifest["shards"]}
         assert len(ranges) < len(shards.manifest["shards"])  # columns cut in target blocks
-    expected = _greedy_in_memory(name, k, coverage, drop)
+    expected = _greedy_in_memory(name, k, coverage, drop, grouped)
+    if not grouped:  # p = 1 reached
+        assert expected.status == "feasible"
     streamed = solve(problem, "greedy")
     np.testing.assert_array_equal(streamed.chosen, expected.chosen)
     assert streamed.objective == expected.objective and streamed.status == expected.status

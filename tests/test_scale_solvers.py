@@ -120,8 +120,25 @@ def test_solvers_that_need_the_matrix_refuse_an_out_of_core_problem(out_of_core)
     for solver in ("swap", "annealing", "lp"):
         with pytest.raises(UnsupportedProblemError, match="out_of_core"):
             solve(out_of_core, solver)
-    with pytest.raises(UnsupportedProblemError, match="out-of-core"):
-        solve(out_of_core.replace(sense="min", cameras=None), "greedy")
+    minimum = out_of_core.replace(sense="min", cameras=None, coverage=0.5)
+    for solver in ("stochastic-greedy", "randgreedi"):  # FIX only, in memory too
+        with pytest.raises(UnsupportedProblemError, match="MIN"):
+            solve(minimum, solver)
+
+
+def test_min_out_of_core_on_the_city_is_the_in_memory_answer(problem, out_of_core):
+    # (2, 0.5): greedy gets stuck (status "error") with the location groups, here as there
+    for k, coverage in ((1, 0.6), (1, 0.7), (2, 0.3), (2, 0.5)):
+        streamed = out_of_core.replace(sense="min", cameras=None, k=k, coverage=coverage)
+        expected = solve(problem.replace(sense="min", cameras=None, k=k, coverage=coverage),
+                         "greedy")
+        greedy, auto = solve(streamed, "greedy"), solve(streamed, "auto")
+        np.testing.assert_array_equal(greedy.chosen, expected.chosen)
+        for result in (greedy, auto):
+            assert (result.objective, result.status) == (expected.objective, expected.status)
+        if expected.has_placement:
+            np.testing.assert_array_equal(auto.chosen, expected.chosen)
+        assert auto.info["members"] == "greedy" and auto.info["out_of_core"]
 
 
 def test_columns_split_over_position_blocks_stream_like_the_csr(study, tmp_path):
