@@ -6,7 +6,8 @@ it registers. Checks are chosen by the solver's `Capabilities` (scikit-learn
 solver's own reason; a promise a solver cannot keep for a known reason is an explicit
 ``xfail`` listed in `KNOWN_LIMITS`. The instances are the basic ones of `solver_instances`
 plus one per optional family (stereo, tracking, connectivity, localization, partial
-coverage), each checked against the brute-force optimum.
+coverage), each checked against the brute-force optimum; the solvers that read a matrix out
+of core also solve every basic instance as blocks, to the in-memory answer.
 """
 
 from __future__ import annotations
@@ -20,9 +21,14 @@ from solver_instances import INSTANCES, brute_force, family_instances, instance,
 from solver_instances import solved as shared_solve
 
 from camplan import interrupt, solvers
+from camplan.problems.columns import CsrColumns
 from camplan.solvers import STATUSES, SolveResult
+from camplan.solvers.auto import OUT_OF_CORE as OUT_OF_CORE_MEMBER
 
 SOLVERS = solvers.registered()
+#: The solvers that read an out-of-core matrix (the feature ``out_of_core``).
+OUT_OF_CORE = [name for name in SOLVERS
+               if "out_of_core" in solvers.get_solver(name).capabilities.features]
 NAMES = sorted(INSTANCES) + sorted(family_instances())
 
 #: The time-limit test's limit, and the wall-clock slack allowed beyond it. The slack is
@@ -122,6 +128,24 @@ def test_placement_is_feasible_and_objective_is_exact(solver, name):
     assert result.status in ("optimal", "feasible")
     assert problem.is_feasible(result.chosen), problem.is_feasible(result.chosen)
     assert result.objective == pytest.approx(problem.objective(result.chosen), abs=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(INSTANCES))
+@pytest.mark.parametrize("solver", OUT_OF_CORE)
+def test_out_of_core_gives_the_in_memory_answer(solver, name):
+    """The out-of-core leg: the instance's matrix as a `ColumnSource` of 5 candidates × 2
+    target ranges a block, read through the streamed code paths, gives the in-memory answer
+    (auto's: that of the member it runs out of core)."""
+    problem = problem_named(name)
+    streamed = problem.replace(matrix=CsrColumns(problem.matrix, width=5, row_blocks=2))
+    supported, reason = solvers.get_solver(solver).supports(streamed)
+    if not supported:
+        pytest.skip(reason)
+    expected = solved(OUT_OF_CORE_MEMBER if solver == "auto" else solver, name)
+    result = solvers.solve(streamed, solver, seed=0)
+    assert (result.status, result.objective) == (expected.status, expected.objective)
+    if expected.has_placement:
+        np.testing.assert_array_equal(result.chosen, expected.chosen)
 
 
 @pytest.mark.parametrize("name", NAMES)
