@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shard_support import StopsAfter
 
 import camplan
 from camplan import interrupt
 from camplan.problems import UnreachableSamplesError
-from camplan.problems.columns import ShardColumns
 from camplan.solvers import solve
 from camplan.solvers._coverage import CoverageModel
 from camplan.solvers._gains import MemoryColumns, StreamedColumns
@@ -172,21 +172,6 @@ def test_reachability_and_the_infeasibility_proof_stream(sharded, name, layout):
         assert all(error == errors[0] for error in errors)
 
 
-class _StopsAfter(ShardColumns):
-    """Real shards that ask the process to stop (Ctrl-C's flag) once ``reads`` blocks are
-    read."""
-
-    def __init__(self, sharded, reads: int) -> None:
-        super().__init__(sharded, cache_mb=0)
-        self.left = reads
-
-    def read(self, index: int):
-        self.left -= 1
-        if self.left == 0:
-            interrupt.request()
-        return super().read(index)
-
-
 def test_a_stop_during_the_streamed_prune_keeps_a_placement_that_meets_the_requirement(
         sharded):
     shards = sharded("lab", "wide")
@@ -196,7 +181,7 @@ def test_a_stop_during_the_streamed_prune_keeps_a_placement_that_meets_the_requi
     # the reachability check reads every shard once, then the greedy's passes: stop at the
     # prune's third read
     reads = len(shards.manifest["shards"]) + before_prune.info["blocks_read"] + 3
-    stopping = problem.replace(matrix=_StopsAfter(shards, reads))
+    stopping = problem.replace(matrix=StopsAfter(shards, reads))
     try:
         stopped = solve(stopping, "greedy")
     finally:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shard_support import StopsAfter
 
 import camplan
 from camplan import interrupt
@@ -180,26 +181,11 @@ def test_a_density_threshold_applies_to_shards_as_to_the_csr(study, tmp_path):
                                        shard_dir=tmp_path / "binary"), min_density=1.0)
 
 
-class _StopsAfter(ShardColumns):
-    """Real shards that ask the process to stop (Ctrl-C's flag) once ``reads`` blocks are
-    read: a stop arriving in the middle of a streamed pass."""
-
-    def __init__(self, sharded, reads: int) -> None:
-        super().__init__(sharded, cache_mb=0)
-        self.left = reads
-
-    def read(self, index: int):
-        self.left -= 1
-        if self.left == 0:
-            interrupt.request()
-        return super().read(index)
-
-
 @pytest.mark.parametrize("solver", ["greedy", "stochastic-greedy"])
 def test_a_stop_in_the_middle_of_a_streamed_pass_returns_the_placement_so_far(
         problem, out_of_core, solver):
     full = solve(problem, solver, seed=0)
-    stopping = out_of_core.replace(matrix=_StopsAfter(out_of_core.matrix.sharded, reads=40))
+    stopping = out_of_core.replace(matrix=StopsAfter(out_of_core.matrix.sharded, reads=40))
     try:
         stopped = solve(stopping, solver, seed=0)
     finally:
