@@ -137,7 +137,8 @@ class CsrColumns(ColumnSource):
         lo, hi = (int(v) for v in self.cam_ranges[index])
         part = index % (self.row_edges.size - 1)
         first, last = self.row_edges[part], self.row_edges[part + 1]
-        tile = self.csc[first:last, lo:hi].tocsc()
+        whole = (first, last, lo, hi) == (0, self.shape[0], 0, self.shape[1])
+        tile = self.csc if whole else self.csc[first:last, lo:hi].tocsc()
         tile.sort_indices()
         cols = np.repeat(np.arange(lo, hi, dtype=np.int32), np.diff(tile.indptr))
         return Block(lo, hi, (tile.indices + first).astype(np.int32), cols,
