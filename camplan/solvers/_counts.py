@@ -102,9 +102,9 @@ def apply_column_from(delta, column, sign, counts, row_value, threshold, col_ptr
 @jit_inline
 def removal_delta_from(delta, column, counts, row_value, threshold, col_ptr, col_rows,
                        col_vals):
-    """``delta`` + ΔW of removing ``column`` (counts untouched): `move_delta` (column, −1)
-    with the same arithmetic in the same row order, so a column split over blocks sums to
-    the same float as in memory."""
+    """``delta`` + ΔW of removing ``column`` (counts untouched), summed in row order, so a
+    column split over blocks sums to the same float as in memory (greedy's MIN prune;
+    `move_delta` of a removal alone)."""
     for p in range(col_ptr[column], col_ptr[column + 1]):
         j = col_rows[p]
         after = counts[j] - col_vals[p]
@@ -119,8 +119,12 @@ def removal_delta_from(delta, column, counts, row_value, threshold, col_ptr, col
 def move_delta(out, into, counts, row_value, threshold, col_ptr, col_rows, col_vals):
     """ΔW of removing candidate ``out`` and adding ``into`` (either −1 for none).
 
-    A merge walk of the two sorted columns: O(nnz(out) + nnz(into)), counts untouched.
+    A merge walk of the two sorted columns: O(nnz(out) + nnz(into)), counts untouched; a
+    removal alone is `removal_delta_from`.
     """
+    if into < 0:
+        return removal_delta_from(0.0, out, counts, row_value, threshold, col_ptr, col_rows,
+                                  col_vals) if out >= 0 else 0.0
     p = col_ptr[out] if out >= 0 else 0
     p_end = col_ptr[out + 1] if out >= 0 else 0
     q = col_ptr[into] if into >= 0 else 0
