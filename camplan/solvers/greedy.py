@@ -25,7 +25,7 @@ their best member at the end.
 Stopping: FIX when the camera limit/budget is exhausted or no gain is positive (with a
 penalty σ > 0 the best prefix by exact objective is returned); MIN as soon as the requirement
 holds, after which cameras are pruned (``prune``: most expensive / latest first, while the
-requirement still holds).
+requirement still holds; out of core the removal deltas read the chosen candidates' blocks).
 
 Bound: for FIX with k = 1, 0/1 coverage, a camera limit and no budget or penalty, the classic
 guarantee f ≥ (1 − 1/e)·OPT gives the bound objective / (1 − 1/e); with disjoint location
@@ -308,9 +308,11 @@ class Greedy(cov.SearchSolver):
     max_iterations:
         Stop after this many additions (the placement so far is returned).
 
-    An out-of-core problem (FIX or MIN, any of its features) is solved from its blocks
-    (`camplan.solvers._gains.StreamedColumns`: gains, additions and the prune's removal
-    deltas) with the same placement as in memory.
+    An out-of-core problem (FIX or MIN, with any feature above, exactly-one groups too) is
+    solved from its blocks (`camplan.solvers._gains.StreamedColumns`: gains, additions and
+    the prune's removal deltas) with the same placement as in memory; a time limit or Ctrl-C
+    during a streamed pass stops it, the prune too (what it kept still meets the
+    requirement).
 
     ``info``: ``evaluations`` (single-candidate gain evaluations), ``entries`` (non-zeros
     they read), ``blocks_read`` (out of core), ``order`` (additions in order), ``lazy``.
