@@ -68,9 +68,9 @@ def grouped_coverage(source: ColumnSource, label: np.ndarray, allowed: np.ndarra
     block when the group's allowed members all lie in the block's candidate range (blocks
     sharing a range hold disjoint rows, `camplan.problems.columns`); the entries of a group
     spanning several ranges wait until the blocks have passed its last member. Memory:
-    O(one block) + O(N + M) + those waiting entries: at most M per group still open, and
-    when every group is a run of consecutive candidates (a location's poses, as in every
-    bundled study) at most two groups are open at a time.
+    O(one block) + O(N + M) + those waiting entries (cut to at most M per group at each new
+    candidate range); when every group is a run of consecutive candidates (a location's
+    poses, as in every bundled study), at most two groups are open at a time.
     """
     n_targets = source.shape[0]
     members = np.flatnonzero((label >= 0) & allowed)
