@@ -161,6 +161,13 @@ class RowSubset(ColumnSource):
         self.shape = (int(rows.size), int(source.shape[1]))
         self.cam_ranges = source.cam_ranges
         self.fractional = source.fractional
+        self._nnz: int | None = None
+
+    @property
+    def nnz(self) -> int:
+        if self._nnz is None:  # streamed once
+            self._nnz = super().nnz
+        return self._nnz
 
     def read(self, index: int) -> Block:
         block = self.source.read(index)
