@@ -12,10 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from shard_support import StopsAfter
+from solver_instances import random_coverage
 
 import camplan
 from camplan import interrupt
-from camplan.problems import UnreachableSamplesError
+from camplan.problems import Problem, UnreachableSamplesError
+from camplan.problems.columns import CsrColumns
 from camplan.solvers import solve
 from camplan.solvers._coverage import CoverageModel
 from camplan.solvers._gains import MemoryColumns, StreamedColumns
@@ -189,3 +191,30 @@ def test_a_stop_during_the_streamed_prune_keeps_a_placement_that_meets_the_requi
     assert stopped.status == "interrupted" and problem.is_feasible(stopped.chosen)
     assert full.chosen.size <= stopped.chosen.size <= before_prune.chosen.size
     assert set(full.chosen) <= set(stopped.chosen) <= set(before_prune.chosen)
+
+
+@pytest.mark.parametrize("fractional", [False, True])
+def test_the_streamed_bound_holds_for_groups_of_scattered_candidates(fractional):
+    """Groups whose candidates lie far apart (open across many blocks), overlapping groups
+    (a candidate counts in its first), forced-out candidates, blocks of 1–7 candidates × 1–3
+    target ranges: the streamed bound is the in-memory one (exactly for 0/1 entries)."""
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        matrix = random_coverage(rng, 30, 20, 0.3)
+        if fractional:
+            matrix = matrix.multiply(rng.random(matrix.shape)).tocsr()
+        groups = [rng.choice(20, size, replace=False) for size in rng.integers(2, 6, 5)]
+        problem = Problem.from_coverage(matrix, "min", k=2, groups=groups,
+                                        forced_out=rng.choice(20, 3, replace=False))
+        expected = problem.max_coverage()
+        for width, row_blocks in ((1, 1), (4, 3), (7, 2), (20, 1)):
+            streamed = problem.replace(matrix=CsrColumns(matrix, width, row_blocks))
+            got = streamed.max_coverage()
+            if fractional:
+                np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+            else:
+                np.testing.assert_array_equal(got, expected)
+            rows = np.flatnonzero(rng.random(30) < 0.7)
+            np.testing.assert_array_equal(
+                streamed.select_targets(rows).matrix.row_counts(),
+                np.diff(problem.select_targets(rows).matrix.indptr))
