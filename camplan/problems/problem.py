@@ -451,10 +451,15 @@ class Problem:
     # ------------------------------------------------------------------ reachability
 
     def max_coverage(self) -> np.ndarray:
-        """(M,) an upper bound on how often each sample can be seen (`reachability`)."""
+        """(M,) an upper bound on how often each sample can be seen (`reachability`), read
+        only: computed once (out of core a pass over the blocks; every solve checks it)."""
+        return self._max_coverage
+
+    @functools.cached_property
+    def _max_coverage(self) -> np.ndarray:
         from camplan.problems.reachability import max_coverage
 
-        return max_coverage(self)
+        return readonly(np.array(max_coverage(self), dtype=np.float64))
 
     def unreachable(self) -> np.ndarray:
         """Rows that no feasible placement can see k times (sorted indices)."""
