@@ -1,9 +1,13 @@
-"""Shared helpers of the benchmark scripts: Markdown tables and atomic result files."""
+"""Shared helpers of the benchmark scripts: Markdown tables, atomic result files, and parts
+run in fresh processes."""
 
 from __future__ import annotations
 
+import json
 import os
 import platform
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -65,3 +69,15 @@ def write_result(name: str, title: str, body: str, script: str) -> Path:
     print(text)
     print(f"wrote {path}")
     return path
+
+
+def fresh_part(script: str, part: str, *args) -> dict:
+    """Run ``python SCRIPT --part PART JSON(args)`` in a fresh process (its own memory and
+    compiled state) and return the JSON it printed last, with the 1-minute load average
+    before it as ``load``. ``script`` is the benchmark's ``__file__``."""
+    load = os.getloadavg()[0]
+    completed = subprocess.run([sys.executable, script, "--part", part, json.dumps(args)],
+                               capture_output=True, text=True, check=True)
+    result = json.loads(completed.stdout.strip().splitlines()[-1])
+    result["load"] = load
+    return result

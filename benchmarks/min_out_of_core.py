@@ -20,14 +20,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-from _report import markdown_table, write_result
+from _report import fresh_part, markdown_table, write_result
 from scale_solvers import _dense_room10, _peak_mb, _reset_peak, _rss_mb
 
 #: (k, coverage p) of the MIN problems solved at every size.
@@ -74,12 +71,7 @@ def part_solve(spacing: float, folder: str, k: int, coverage: float, mode: str) 
 
 def _fresh(part: str, *args) -> dict:
     """A part in a fresh Python process; its JSON with the load average before it."""
-    load = os.getloadavg()[0]
-    completed = subprocess.run([sys.executable, __file__, "--part", part, json.dumps(args)],
-                               capture_output=True, text=True, check=True)
-    result = json.loads(completed.stdout.strip().splitlines()[-1])
-    result["load"] = load
-    return result
+    return fresh_part(__file__, part, *args)
 
 
 def measure_size(spacing: float, in_memory: bool) -> dict:

@@ -28,14 +28,12 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import os
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from _report import ENVIRONMENTS, markdown_table, write_result
+from _report import ENVIRONMENTS, fresh_part, markdown_table, write_result
 
 SEEDS = (0, 1, 2)
 EPSILONS = (0.1, 0.01, 1e-3, 1e-4, 1e-6)
@@ -252,12 +250,7 @@ def part_cluster(spacing: float, memory_limit: str) -> dict:
 
 def _fresh(part: str, *args) -> dict:
     """Run one part in a fresh Python process; its JSON with the load average before it."""
-    load = os.getloadavg()[0]
-    completed = subprocess.run([sys.executable, __file__, "--part", part, json.dumps(args)],
-                               capture_output=True, text=True, check=True)
-    result = json.loads(completed.stdout.strip().splitlines()[-1])
-    result["load"] = load
-    return result
+    return fresh_part(__file__, part, *args)
 
 
 def _out_of_core_table(sizes: list[dict]) -> str:
