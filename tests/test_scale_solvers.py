@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shard_support import StopsAfter
 
 import camplan
 from camplan import interrupt
@@ -120,8 +121,25 @@ def test_solvers_that_need_the_matrix_refuse_an_out_of_core_problem(out_of_core)
     for solver in ("swap", "annealing", "lp"):
         with pytest.raises(UnsupportedProblemError, match="out_of_core"):
             solve(out_of_core, solver)
-    with pytest.raises(UnsupportedProblemError, match="out-of-core"):
-        solve(out_of_core.replace(sense="min", cameras=None), "greedy")
+    minimum = out_of_core.replace(sense="min", cameras=None, coverage=0.5)
+    for solver in ("stochastic-greedy", "randgreedi"):  # FIX only, in memory too
+        with pytest.raises(UnsupportedProblemError, match="MIN"):
+            solve(minimum, solver)
+
+
+def test_min_out_of_core_on_the_city_is_the_in_memory_answer(problem, out_of_core):
+    # (2, 0.5): greedy gets stuck (status "error") with the location groups, here as there
+    for k, coverage in ((1, 0.6), (1, 0.7), (2, 0.3), (2, 0.5)):
+        streamed = out_of_core.replace(sense="min", cameras=None, k=k, coverage=coverage)
+        expected = solve(problem.replace(sense="min", cameras=None, k=k, coverage=coverage),
+                         "greedy")
+        greedy, auto = solve(streamed, "greedy"), solve(streamed, "auto")
+        np.testing.assert_array_equal(greedy.chosen, expected.chosen)
+        for result in (greedy, auto):
+            assert (result.objective, result.status) == (expected.objective, expected.status)
+        if expected.has_placement:
+            np.testing.assert_array_equal(auto.chosen, expected.chosen)
+        assert auto.info["members"] == "greedy" and auto.info["out_of_core"]
 
 
 def test_columns_split_over_position_blocks_stream_like_the_csr(study, tmp_path):
@@ -163,26 +181,11 @@ def test_a_density_threshold_applies_to_shards_as_to_the_csr(study, tmp_path):
                                        shard_dir=tmp_path / "binary"), min_density=1.0)
 
 
-class _StopsAfter(ShardColumns):
-    """Real shards that ask the process to stop (Ctrl-C's flag) once ``reads`` blocks are
-    read: a stop arriving in the middle of a streamed pass."""
-
-    def __init__(self, sharded, reads: int) -> None:
-        super().__init__(sharded, cache_mb=0)
-        self.left = reads
-
-    def read(self, index: int):
-        self.left -= 1
-        if self.left == 0:
-            interrupt.request()
-        return super().read(index)
-
-
 @pytest.mark.parametrize("solver", ["greedy", "stochastic-greedy"])
 def test_a_stop_in_the_middle_of_a_streamed_pass_returns_the_placement_so_far(
         problem, out_of_core, solver):
     full = solve(problem, solver, seed=0)
-    stopping = out_of_core.replace(matrix=_StopsAfter(out_of_core.matrix.sharded, reads=40))
+    stopping = out_of_core.replace(matrix=StopsAfter(out_of_core.matrix.sharded, reads=40))
     try:
         stopped = solve(stopping, solver, seed=0)
     finally:

@@ -1,15 +1,24 @@
 """Coverage matrices kept out of core: a `ColumnSource` yields the (M, N) matrix A block by block.
 
 A `Problem` whose ``matrix`` is a `ColumnSource` never holds A in memory: its evaluation
-(`Problem.coverage_counts`, the objective, feasibility) and the solvers that take the feature
-``out_of_core`` (greedy, stochastic-greedy, randgreedi) read one block at a time, so memory is
-O(nnz of one block) + O(N + M) (plus `ShardColumns`' bounded cache).
+(`Problem.coverage_counts`, the objective, feasibility), its reachability check
+(`reachability.max_coverage`) and the solvers that take the feature ``out_of_core`` (greedy
+for FIX and MIN, stochastic-greedy and randgreedi for FIX, auto by running greedy) read one
+block at a time, so memory is O(nnz of one block) + O(N + M) (plus `ShardColumns`' bounded
+cache).
 
 A source is a list of blocks, each covering the candidates [cam_lo, cam_hi) × some target
 rows; every non-zero of A lies in exactly one block, and a block holds its entries sorted by
-(candidate, target row). Blocks come in order of (cam_lo, first row), so the entries of one
-column are met in increasing row order — the order of the in-memory CSC, which makes sums
-over a column bit for bit the same as in memory.
+(candidate, target row). The blocks tile A: two blocks' candidate ranges are equal or
+disjoint, and blocks sharing a range hold disjoint target rows (a grid of candidate ×
+target tiles). Blocks come in order of (cam_lo, first row), so the entries of one column
+are met in increasing row order — the order of the in-memory CSC, which makes sums over a
+column bit for bit the same as in memory.
+
+`CsrColumns` cuts an in-memory matrix into such blocks (an in-memory matrix read through
+the streamed code paths: the tests' out-of-core leg, `reachability.max_coverage`);
+`RowSubset` keeps some target rows of a source (`Problem.select_targets`, so
+`Problem.drop_unreachable` works out of core).
 
 `ShardColumns` is the source of a sharded visibility matrix (duck-typed: ``shape``,
 ``manifest["shards"]`` with ``cam_lo``/``cam_hi``/``nnz`` and ``read_shard(i)`` → rows, cols,
@@ -23,8 +32,9 @@ from collections.abc import Iterator
 from typing import Any, NamedTuple
 
 import numpy as np
+import scipy.sparse as sp
 
-__all__ = ["Block", "ColumnSource", "ShardColumns"]
+__all__ = ["Block", "ColumnSource", "CsrColumns", "RowSubset", "ShardColumns"]
 
 
 class Block(NamedTuple):
@@ -84,6 +94,11 @@ class ColumnSource:
                                minlength=self.shape[0])
         return out
 
+    def select_rows(self, rows: Any) -> ColumnSource:
+        """The source of A[rows] for increasing target ``rows`` (so that every column keeps
+        its row order), read through this one (`RowSubset`)."""
+        return RowSubset(self, rows)
+
     def row_counts(self) -> np.ndarray:
         """(M,) int64: the non-zeros of each target row (how many candidates see it), streamed."""
         counts = np.zeros(self.shape[0], dtype=np.int64)
@@ -93,6 +108,73 @@ class ColumnSource:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(shape={self.shape}, blocks={len(self.cam_ranges)})"
+
+
+class CsrColumns(ColumnSource):
+    """An in-memory (M, N) matrix as blocks of ``width`` candidates × ``row_blocks`` equal
+    ranges of target rows (module docstring); entries as stored (in (0, 1]), zeros dropped."""
+
+    def __init__(self, matrix: Any, width: int | None = None, row_blocks: int = 1) -> None:
+        csc = sp.csc_matrix(matrix, dtype=np.float64)
+        csc.eliminate_zeros()
+        csc.sort_indices()
+        self.csc = csc
+        self.shape = tuple(int(v) for v in csc.shape)
+        n_targets, n_candidates = self.shape
+        width = max(1, int(width or n_candidates or 1))
+        starts = np.arange(0, n_candidates, width, dtype=np.int64)
+        ranges = np.stack([starts, np.minimum(starts + width, n_candidates)], axis=1)
+        self.row_edges = np.linspace(0, n_targets, max(1, int(row_blocks)) + 1).astype(np.int64)
+        n_rows = self.row_edges.size - 1
+        self.cam_ranges = np.repeat(ranges, n_rows, axis=0).reshape(-1, 2)
+        self.fractional = bool(csc.nnz and np.any(csc.data < 1))
+
+    @property
+    def nnz(self) -> int:
+        return int(self.csc.nnz)
+
+    def read(self, index: int) -> Block:
+        lo, hi = (int(v) for v in self.cam_ranges[index])
+        part = index % (self.row_edges.size - 1)
+        first, last = self.row_edges[part], self.row_edges[part + 1]
+        whole = (first, last, lo, hi) == (0, self.shape[0], 0, self.shape[1])
+        tile = self.csc if whole else self.csc[first:last, lo:hi].tocsc()
+        tile.sort_indices()
+        cols = np.repeat(np.arange(lo, hi, dtype=np.int32), np.diff(tile.indptr))
+        return Block(lo, hi, (tile.indices + first).astype(np.int32), cols,
+                     np.array(tile.data, np.float64))
+
+
+class RowSubset(ColumnSource):
+    """The rows ``rows`` (strictly increasing indices) of another source, renumbered 0, 1, …;
+    memory O(M) for the renumbering."""
+
+    def __init__(self, source: ColumnSource, rows: Any) -> None:
+        rows = np.asarray(rows, dtype=np.int64).ravel()
+        if rows.size and (np.any(np.diff(rows) <= 0) or rows[0] < 0
+                          or rows[-1] >= source.shape[0]):
+            raise ValueError(f"an out-of-core matrix selects strictly increasing rows in "
+                             f"[0, {source.shape[0]})")
+        self.source = source
+        self.renumber = np.full(source.shape[0], -1, np.int64)
+        self.renumber[rows] = np.arange(rows.size)
+        self.shape = (int(rows.size), int(source.shape[1]))
+        self.cam_ranges = source.cam_ranges
+        self.fractional = source.fractional
+        self._nnz: int | None = None
+
+    @property
+    def nnz(self) -> int:
+        if self._nnz is None:  # streamed once
+            self._nnz = super().nnz
+        return self._nnz
+
+    def read(self, index: int) -> Block:
+        block = self.source.read(index)
+        rows = self.renumber[block.rows]
+        keep = rows >= 0
+        return Block(block.cam_lo, block.cam_hi, rows[keep].astype(np.int32),
+                     block.cols[keep], block.vals[keep])
 
 
 class ShardColumns(ColumnSource):

@@ -451,10 +451,15 @@ class Problem:
     # ------------------------------------------------------------------ reachability
 
     def max_coverage(self) -> np.ndarray:
-        """(M,) an upper bound on how often each sample can be seen (`reachability`)."""
+        """(M,) an upper bound on how often each sample can be seen (`reachability`), read
+        only: computed once (out of core a pass over the blocks; every solve checks it)."""
+        return self._max_coverage
+
+    @functools.cached_property
+    def _max_coverage(self) -> np.ndarray:
         from camplan.problems.reachability import max_coverage
 
-        return max_coverage(self)
+        return readonly(np.array(max_coverage(self), dtype=np.float64))
 
     def unreachable(self) -> np.ndarray:
         """Rows that no feasible placement can see k times (sorted indices)."""
@@ -477,7 +482,7 @@ class Problem:
         """A new problem over a subset of the target rows (indices into this problem)."""
         rows = np.asarray(rows, dtype=np.int64)
         return self.replace(
-            matrix=self.matrix[rows],
+            matrix=self.matrix.select_rows(rows) if self.out_of_core else self.matrix[rows],
             weights=self.weights[rows],
             tracking=None if self.tracking is None else self.tracking.select_rows(rows),
             target_positions=None if self.target_positions is None else self.target_positions[rows],

@@ -15,8 +15,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["addition_delta", "apply_column", "apply_move", "column_counts", "covered_value",
-           "jit", "jit_inline", "move_delta", "new_rng", "score"]
+__all__ = ["addition_delta", "apply_column", "apply_column_from", "apply_move", "column_counts",
+           "covered_value", "jit", "jit_inline", "move_delta", "new_rng", "removal_delta_from",
+           "score"]
 
 jit = numba.njit(cache=True, nogil=True)
 jit_inline = numba.njit(cache=True, nogil=True, inline="always")
@@ -79,7 +80,15 @@ def covered_value(counts, row_value, threshold):
 @jit_inline
 def apply_column(column, sign, counts, row_value, threshold, col_ptr, col_rows, col_vals):
     """Add (sign +1) or remove (−1) one camera's column from ``counts``; returns ΔW."""
-    delta = 0.0
+    return apply_column_from(0.0, column, sign, counts, row_value, threshold, col_ptr,
+                             col_rows, col_vals)
+
+
+@jit_inline
+def apply_column_from(delta, column, sign, counts, row_value, threshold, col_ptr, col_rows,
+                      col_vals):
+    """`apply_column` returning ``delta`` + ΔW, summed in row order: a column split over
+    blocks (`camplan.solvers._gains.StreamedColumns`) sums to the same float as in memory."""
     for p in range(col_ptr[column], col_ptr[column + 1]):
         j = col_rows[p]
         before = counts[j]
@@ -91,11 +100,31 @@ def apply_column(column, sign, counts, row_value, threshold, col_ptr, col_rows, 
 
 
 @jit_inline
+def removal_delta_from(delta, column, counts, row_value, threshold, col_ptr, col_rows,
+                       col_vals):
+    """``delta`` + ΔW of removing ``column`` (counts untouched), summed in row order, so a
+    column split over blocks sums to the same float as in memory (greedy's MIN prune;
+    `move_delta` of a removal alone)."""
+    for p in range(col_ptr[column], col_ptr[column + 1]):
+        j = col_rows[p]
+        after = counts[j] - col_vals[p]
+        was = counts[j] >= threshold
+        now = after >= threshold
+        if was != now:
+            delta += row_value[j] if now else -row_value[j]
+    return delta
+
+
+@jit_inline
 def move_delta(out, into, counts, row_value, threshold, col_ptr, col_rows, col_vals):
     """ΔW of removing candidate ``out`` and adding ``into`` (either −1 for none).
 
-    A merge walk of the two sorted columns: O(nnz(out) + nnz(into)), counts untouched.
+    A merge walk of the two sorted columns: O(nnz(out) + nnz(into)), counts untouched; a
+    removal alone is `removal_delta_from`.
     """
+    if into < 0:
+        return removal_delta_from(0.0, out, counts, row_value, threshold, col_ptr, col_rows,
+                                  col_vals) if out >= 0 else 0.0
     p = col_ptr[out] if out >= 0 else 0
     p_end = col_ptr[out + 1] if out >= 0 else 0
     q = col_ptr[into] if into >= 0 else 0
