@@ -131,4 +131,5 @@ def test_optimize_solves_a_min_study_out_of_core_with_the_in_memory_answer(tmp_p
         lines.append([line for line in failed.stderr.splitlines()
                       if line.startswith("camplan:") and "warning" not in line])
     assert lines[0] == lines[1] and len(lines[0]) == 1 and "proven" in lines[0][0]
+    assert ": coverage: " in lines[0][0] and "p = 0.99 of the sample weight" in lines[0][0]
     assert not (tmp_path / "none").exists()

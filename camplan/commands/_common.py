@@ -266,10 +266,16 @@ def run_solver(problem, solver: str, time_limit: float | None, seed: int, bound:
                                        bound=bound, progress=progress), keeps_result=True,
                          stage="the solve")
     except UnreachableSamplesError as error:
-        fail(f"{study_path or 'problem'}: targets: {len(error.indices)} of "
-             f"{problem.n_targets} target samples cannot be seen by k = {problem.k} "
-             f"candidates, so no placement covers them all (proven); lower --k or pass "
-             f"--drop-unreachable to leave them out", code=1)
+        unseen = (f"{len(error.indices)} of {problem.n_targets} target samples cannot be seen "
+                  f"by k = {problem.k} candidates")
+        if problem.coverage is None:
+            fail(f"{study_path or 'problem'}: targets: {unseen}, so no placement covers them "
+                 f"all (proven); lower --k or pass --drop-unreachable to leave them out",
+                 code=1)
+        fail(f"{study_path or 'problem'}: coverage: {unseen}, so no placement covers "
+             f"p = {problem.coverage:g} of the sample weight (proven); lower --coverage or --k, or "
+             f"pass --drop-unreachable (p then counts the samples that can be seen)",
+             code=1)
     except ValueError as error:  # a solver that does not handle this problem
         fail(f"--solver: {solver}: {error}")
 
