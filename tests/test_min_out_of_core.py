@@ -102,6 +102,7 @@ def test_min_out_of_core_is_the_in_memory_answer(sharded, name, k, coverage, dro
     assert (auto.solver, auto.info["members"], auto.status) == ("auto", "greedy",
                                                                  expected.status)
     assert auto.info["out_of_core"] == OUT_OF_CORE_NOTE and "greedy" in auto.message
+    assert auto.info["blocks_read"] == streamed.info["blocks_read"] > 0  # greedy's reading
 
 
 def test_the_prune_removes_the_same_cameras_out_of_core(sharded):

@@ -14,7 +14,8 @@
 
 **Out of core** (a `ColumnSource` matrix, e.g. a sharded visibility matrix): the heuristic,
 the exact member and the LP need the matrix in memory, so auto runs ``greedy`` alone (it
-reads the blocks) and says so: ``info["out_of_core"]`` and the message.
+reads the blocks) and says so: ``info["out_of_core"]`` and the message; greedy's
+``evaluations``, ``entries`` and ``blocks_read`` are in ``info`` too.
 
 **The rule of the budget.** With a time limit and ``bip`` as the exact member, the proof
 never waits for the heuristic: bip starts right after greedy (warm-started from greedy's
@@ -251,8 +252,11 @@ class Auto(Solver):
             "improvements": _summary(improvements),
             "improvement_log": improvements,
         }
-        if note:
+        if note:  # greedy ran alone: its reading of the blocks too
             info["out_of_core"] = note
+            work = portfolio.results[OUT_OF_CORE].info
+            info.update({key: work[key] for key in ("evaluations", "entries", "blocks_read")
+                         if key in work})
         for name, result in portfolio.results.items():
             info[f"{name}_objective"] = result.objective
             info[f"{name}_status"] = result.status
