@@ -13,10 +13,16 @@ On room10's own 1 m grid and on complex2 (their FIX problems: m = 8, k = 2):
   mapped back (`reductions.lift`) and evaluated on the original problem.
 
 The gap is (bound − value) / value as every solver reports it. HiGHS detects and handles
-symmetry itself (``mip_detect_symmetry``, on by default) in both runs. Writes
-``results/k2_gap.md`` with the machine load.
+symmetry itself (``mip_detect_symmetry``, on by default) in both runs.
 
-    python benchmarks/k2_gap.py [--time-limit 60] [--studies room10 complex2]
+Beside them, the lifted SDP bound (`camplan.solvers.bounds.bound(problem, "sdp")`, its
+default lift and memory limit) with its own, longer limit: the LP of max 2-coverage is weak
+for a structural reason, and the SDP is the stronger relaxation camplan has. The last
+columns put the best placement found against the tightest bound proven by anyone.
+Writes ``results/k2_gap.md`` with the machine load.
+
+    python benchmarks/k2_gap.py [--time-limit 60] [--sdp-time-limit 300]
+                                [--studies room10 complex2]
 """
 
 from __future__ import annotations
@@ -35,6 +41,8 @@ from camplan.problems.reductions import lift
 from camplan.problems.symmetry import find_symmetries
 from camplan.solvers import _highs, solve
 from camplan.solvers.base import _tightened
+from camplan.solvers.bounds import bound
+from camplan.solvers.sdp import SdpTooLargeError
 
 
 def after(problem: Problem, time_limit: float) -> dict:
@@ -67,13 +75,26 @@ def after(problem: Problem, time_limit: float) -> dict:
             "pairs": len(pairs), "nodes": int(info.mip_node_count)}
 
 
+def sdp(problem: Problem, time_limit: float) -> tuple[float | None, str]:
+    """The lifted SDP's proven bound (None when there is none) and what to show of it."""
+    started = time.perf_counter()
+    try:
+        value = bound(problem, "sdp", time_limit=time_limit)
+    except SdpTooLargeError as error:
+        return None, f"not built: {str(error).split(' (')[0].removeprefix('sdp: ')}"
+    except RuntimeError:
+        return None, f"no bound within {time_limit:g} s"
+    return value, f"{value:g} in {time.perf_counter() - started:.0f} s"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument("--sdp-time-limit", type=float, default=300.0)
     parser.add_argument("--studies", nargs="*", default=["room10", "complex2"])
     args = parser.parse_args()
 
-    rows, halved, auto_halved = [], 0, 0
+    rows, halved, auto_halved, best_halved = [], 0, 0, 0
     for name in args.studies:
         study = camplan.load_study(ENVIRONMENTS / f"{name}.yaml")
         problem = study.problem() if study.requirement.cameras is not None \
@@ -87,6 +108,14 @@ def main() -> None:
         ratio = (now["gap"] / before.gap) if before.gap and now["gap"] is not None else None
         halved += ratio is not None and ratio <= 0.5
         auto_halved += auto_ratio is not None and auto_ratio <= 0.5
+        sdp_bound, sdp_shown = sdp(problem, args.sdp_time_limit)
+        best = max(v for v in (before.objective, now["objective"], portfolio.objective)
+                   if v is not None)
+        tightest = min(b for b in (before.bound, now["bound"], portfolio.bound, sdp_bound)
+                       if b is not None)
+        best_gap = max(tightest - best, 0.0) / best
+        best_ratio = best_gap / before.gap if before.gap else None
+        best_halved += best_ratio is not None and best_ratio <= 0.5
         rows.append([
             name, f"{problem.n_targets} × {problem.n_candidates}", problem.cameras,
             f"{before.objective:g} / {before.bound:g}", f"{100 * before.gap:.2f} %",
@@ -97,12 +126,16 @@ def main() -> None:
             f"{portfolio.objective:g} / {portfolio.bound:g}", f"{100 * portfolio.gap:.2f} %",
             portfolio.info.get("found_by", ""),
             "–" if auto_ratio is None else f"{auto_ratio:.2f}",
+            sdp_shown, f"{best:g} / {tightest:g}", f"{100 * best_gap:.2f} %",
+            "–" if best_ratio is None else f"{best_ratio:.2f}",
         ])
         print(" | ".join(str(v) for v in rows[-1]), flush=True)
     header = ["study", "targets × candidates", "m", "before: value / bound", "gap before",
               "nodes before", "presolve (k = 2 rules)", "symmetry found",
               "after: value / bound", "gap after", "nodes after", "gap after / before",
-              "auto: value / bound", "auto gap", "auto's placement by", "auto gap / before"]
+              "auto: value / bound", "auto gap", "auto's placement by", "auto gap / before",
+              f"SDP bound (limit {args.sdp_time_limit:g} s)",
+              "best value / tightest bound", "gap", "gap / before"]
     load = " / ".join(f"{value:.1f}" for value in os.getloadavg())
     body = "\n\n".join([
         f"FIX, k = 2, time limit {args.time_limit:g} s per run, seed 0, default threads. "
@@ -111,13 +144,17 @@ def main() -> None:
         "'auto')` at the same limit — the better incumbent from annealing beside bip.",
         markdown_table(header, rows),
         f"The gap halved with presolve + symmetry on {halved} of {len(rows)} studies, with "
-        f"auto on {auto_halved} of {len(rows)}.",
+        f"auto on {auto_halved} of {len(rows)}, and between the best placement and the "
+        f"tightest bound (the SDP's included, with its longer limit) on {best_halved} of "
+        f"{len(rows)}.",
         "Why it may not move: for k = 2 only row collapsing and grouped dominance are valid, "
         "and `bip` applies both already; the ordering constraints only exist where "
         "`find_symmetries` verifies a symmetry (room10's obstacle and complex2's clutter "
         "leave none to find, unlike `square`, whose dihedral group it finds). The remaining "
         "gap is the weak LP of max 2-coverage (densest-subgraph-like), which neither rule "
-        "touches.",
+        "touches. The SDP relaxation is stronger where it can be built, at a cost: its lifted "
+        "model grows with the products of cameras that see a sample together, and it needs "
+        "far more time than the MIP's limit.",
         f"Machine load (os.getloadavg, 1/5/15 min) at the end: {load} on 2 shared cores.",
     ])
     write_result("k2_gap.md", "k = 2 gap before / after presolve and symmetry", body, __file__)
