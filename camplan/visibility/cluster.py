@@ -39,9 +39,8 @@ def client_from_options(workers: int | None = None, scheduler: str | None = None
     processes) or ``--scheduler ADDRESS`` (an existing cluster), or None when neither is
     given; close what was opened on exit. ``memory_limit`` (e.g. ``"1GB"``) is per worker.
     The LocalCluster's workers run without Dask's statistical profiler (its dashboard page
-    stays empty) and without the variables of
-    :data:`WORKER_ENVIRONMENT_UNSET`; an existing cluster keeps its own
-    configuration.
+    stays empty) and without Dask's values of :data:`WORKER_ENVIRONMENT_UNSET`; an existing
+    cluster keeps its own configuration.
 
     Raises ``ValueError`` for both options at once or a worker count below 1."""
     if workers is not None and scheduler is not None:
