@@ -105,6 +105,7 @@ def test_optimize_writes_placement_map_and_summary(optimized: Path) -> None:
     assert summary == json.loads((optimized / "stdout.json").read_text())
     assert summary["solver"] == "greedy" and summary["cameras"] == 8
     assert summary["bound"] >= summary["objective"]  # the LP bound of a FIX problem
+    assert summary["bound_by"] in ("lp", "greedy")  # who proved it
     low, high = summary["eta_ci"]
     assert 0 < low <= summary["eta"] <= high < 1
     placement = yaml.safe_load((optimized / "placement.yaml").read_text())
@@ -128,6 +129,22 @@ def test_optimize_with_bip_min_and_cameras(tmp_path: Path) -> None:
                                  "--out", str(tmp_path / "fix"), "--json"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["cameras"] <= 3
+
+
+def test_a_bound_that_gives_nothing_is_a_warning(tmp_path: Path) -> None:
+    # room10's lifted SDP for k = 2 needs ~9 GB, over its memory limit: refused before it is
+    # built; the result keeps the best other bound and says so
+    result = runner.invoke(app, ["optimize", str(ROOT / "environments" / "room10.yaml"),
+                                 "--solver", "greedy", "--k", "2", "--cameras", "8",
+                                 "--bound", "sdp", "--samples", "500",
+                                 "--out", str(tmp_path / "out"), "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    shown = [line for line in result.stderr.splitlines() if "--bound: sdp:" in line]
+    assert len(shown) == 1 and shown[0].startswith("camplan: warning: --bound: sdp: ")
+    assert "memory" in shown[0] and shown[0].endswith("'s")
+    assert [line for line in summary["warnings"] if line.startswith("--bound: sdp: ")]
+    assert summary["bound_by"] in ("lp", "greedy") and summary["bound"] >= summary["objective"]
 
 
 def test_optimize_infeasible_min_exits_1(tmp_path: Path) -> None:

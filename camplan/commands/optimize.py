@@ -165,6 +165,13 @@ def optimize(
             _stopped(result)
         if result is not None and "out_of_core" in result.info:  # auto says what it ran
             progress_line(result.info["out_of_core"])
+        if bound is not None and result is not None and f"{bound}_bound" in result.info \
+                and result.info[f"{bound}_bound"] is None:  # asked for, not delivered
+            why = result.info.get("bound_message", "no bound").removeprefix(f"{bound}: ")
+            late = [f"--bound: {bound}: {why}; the bound shown is "
+                    f"{result.info.get('bound_method') or solver}'s"]
+            warn_all(late)
+            warnings += late
         summary = optimize_summary(study, solver, problem, result, samples, seed, warnings)
         if not result.has_placement:
             if as_json:

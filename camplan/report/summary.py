@@ -13,6 +13,9 @@ def optimize_summary(study, solver: str, problem, result, samples: int, seed: in
             "sense": problem.sense, "k": problem.k, "status": result.status,
             "cameras": int(result.chosen.size), "chosen": result.chosen.tolist(),
             "objective": result.objective, "bound": result.bound, "gap": result.gap,
+            # who proved the bound: the solver, or the relaxation --bound asked for
+            "bound_by": result.info.get("bound_method", result.solver if result.bound
+                                        is not None else None),
             "seconds": result.seconds, "eta": None, "eta_ci": None, "samples": samples,
             "seed": seed, "warnings": list(warnings)}
 
@@ -31,8 +34,8 @@ def summary_markdown(summary: dict[str, Any]) -> str:
         shown["gap"] = f"{summary['gap']:.2%}"
     if summary["eta_ci"] is not None:
         shown["eta_ci"] = "{:.4f}–{:.4f}".format(*summary["eta_ci"])
-    for key in ("problem", "status", "cameras", "objective", "bound", "gap", "seconds", "eta",
-                "eta_ci", "samples", "seed"):
+    for key in ("problem", "status", "cameras", "objective", "bound", "bound_by", "gap",
+                "seconds", "eta", "eta_ci", "samples", "seed"):
         value = shown[key]
         lines.append(f"| {key} | {f'{value:.6g}' if isinstance(value, float) else value} |")
     if summary.get("warnings"):
