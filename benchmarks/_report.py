@@ -71,13 +71,18 @@ def write_result(name: str, title: str, body: str, script: str) -> Path:
     return path
 
 
-def fresh_part(script: str, part: str, *args) -> dict:
-    """Run ``python SCRIPT --part PART JSON(args)`` in a fresh process (its own memory and
-    compiled state) and return the JSON it printed last, with the 1-minute load average
-    before it as ``load``. ``script`` is the benchmark's ``__file__``."""
+def fresh_run(script: str, args: list[str]) -> dict:
+    """Run ``python SCRIPT ARGS`` in a fresh process (its own memory and compiled state) and
+    return the JSON it printed last, with the 1-minute load average before it as ``load``."""
     load = os.getloadavg()[0]
-    completed = subprocess.run([sys.executable, script, "--part", part, json.dumps(args)],
-                               capture_output=True, text=True, check=True)
+    completed = subprocess.run([sys.executable, script, *args], capture_output=True,
+                               text=True, check=True)
     result = json.loads(completed.stdout.strip().splitlines()[-1])
     result["load"] = load
     return result
+
+
+def fresh_part(script: str, part: str, *args) -> dict:
+    """`fresh_run` of ``SCRIPT --part PART JSON(args)``. ``script`` is the benchmark's
+    ``__file__``."""
+    return fresh_run(script, ["--part", part, json.dumps(args)])

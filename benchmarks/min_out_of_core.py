@@ -69,19 +69,15 @@ def part_solve(spacing: float, folder: str, k: int, coverage: float, mode: str) 
             "blocks_read": result.info["blocks_read"], "extra_mb": _peak_mb() - before}
 
 
-def _fresh(part: str, *args) -> dict:
-    """A part in a fresh Python process; its JSON with the load average before it."""
-    return fresh_part(__file__, part, *args)
-
 
 def measure_size(spacing: float, in_memory: bool) -> dict:
     """The shards at ``spacing`` and every `SETTINGS` × `MODES` run from them, each run in
     a fresh process (so that its peak memory is its own)."""
     with tempfile.TemporaryDirectory() as scratch:
         folder = str(Path(scratch) / "shards")
-        size = _fresh("build", spacing, folder)
+        size = fresh_part(__file__, "build", spacing, folder)
         size["runs"] = {f"k = {k}, p = {coverage:g}": {
-            mode: _fresh("solve", spacing, folder, k, coverage, mode)
+            mode: fresh_part(__file__, "solve", spacing, folder, k, coverage, mode)
             for mode in MODES if in_memory or mode != "memory"} for k, coverage in SETTINGS}
     return size
 

@@ -41,7 +41,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _report import ENVIRONMENTS, markdown_table, write_result
+from _report import ENVIRONMENTS, fresh_run, markdown_table, write_result
 from _scale_report import (
     EXTRAPOLATION_TEXT,
     SOLVER_TEXT,
@@ -283,17 +283,6 @@ def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def _run(args: list[str]) -> dict:
-    """``scale.py ARGS`` in a fresh process: its last line of output, parsed, with the
-    1-minute load average before it started (``load``)."""
-    load = os.getloadavg()[0]
-    completed = subprocess.run([sys.executable, __file__, *args], capture_output=True,
-                               text=True, check=True)
-    result = json.loads(completed.stdout.strip().splitlines()[-1])
-    result["load"] = load
-    return result
-
-
 def _run_pair(study_path: Path) -> dict:
     """Two 1-thread builds of ``study_path`` in two fresh processes at once: the work of two
     builds with nothing shared but the machine, so their throughput against one build alone
@@ -330,7 +319,8 @@ def measure_memory(study_path: Path, spacings=MEMORY_SPACINGS) -> list[dict]:
         study["targets"]["sampling"]["spacing"] = spacing
         variant = study_path.with_name(f"{study_path.stem}_grid{spacing:g}.yaml")
         variant.write_text(yaml.safe_dump(study, sort_keys=False))
-        runs.append(dict(_run(["--one", str(variant), "dask-2-shards"]), spacing=spacing))
+        run = fresh_run(__file__, ["--one", str(variant), "dask-2-shards"])
+        runs.append(dict(run, spacing=spacing))
         print("memory", spacing, runs[-1]["peak_mb"], flush=True)
     return runs
 
@@ -348,7 +338,7 @@ def measure_size(study_path: Path, solve: bool = False, runs: int = RUNS) -> dic
                 done[mode].append(_run_pair(study_path))
             else:
                 extra = ["--solve"] if solve and run == 0 and mode == "threads-1" else []
-                done[mode].append(_run(["--one", str(study_path), mode, *extra]))
+                done[mode].append(fresh_run(__file__, ["--one", str(study_path), mode, *extra]))
             print(mode, f"{done[mode][-1]['seconds']:.2f} s", flush=True)
     best = {}
     for mode, results in done.items():
@@ -408,11 +398,11 @@ def main() -> None:
                              r["digest"] == base["digest"]])
                 print(rows[-1], flush=True)
         memory = measure_memory(path)  # the largest district's
-        dense = _run(["--dense"])
+        dense = fresh_run(__file__, ["--dense"])
         print("dense solvers done", flush=True)
         big = None
         if args.big_spacing > 0:
-            big = _run(["--big", str(args.big_spacing)])
+            big = fresh_run(__file__, ["--big", str(args.big_spacing)])
             print(big, flush=True)
     largest = by_size[sizes[-1]]
     threads, dask = largest["threads-2"]["seconds"], largest["dask-2"]["seconds"]

@@ -248,10 +248,6 @@ def part_cluster(spacing: float, memory_limit: str) -> dict:
 # ---------------------------------------------------------------------------- report
 
 
-def _fresh(part: str, *args) -> dict:
-    """Run one part in a fresh Python process; its JSON with the load average before it."""
-    return fresh_part(__file__, part, *args)
-
 
 def _out_of_core_table(sizes: list[dict]) -> str:
     rows = []
@@ -306,13 +302,13 @@ def main() -> None:
     blocks = 6 if args.quick else 10
     settings = [[1, 8], [3, 64]] if args.quick else [[1, 8], [1, 64], [3, 64], [3, 256]]
     spacings = [0.4, 0.3] if args.quick else [0.3, 0.2, 0.15]
-    city = _fresh("city", blocks)
+    city = fresh_part(__file__, "city", blocks)
     print("city done", flush=True)
-    dense = _fresh("dense", 0.3, settings)
+    dense = fresh_part(__file__, "dense", 0.3, settings)
     print("dense done", flush=True)
-    sizes = [_fresh("out_of_core", s, s >= 0.2) for s in spacings]
+    sizes = [fresh_part(__file__, "out_of_core", s, s >= 0.2) for s in spacings]
     print("out of core done", flush=True)
-    cluster = _fresh("cluster", spacings[-1], "600MB")
+    cluster = fresh_part(__file__, "cluster", spacings[-1], "600MB")
     dense_load = dense.pop("load")
     body = [
         f"## 1. Stochastic greedy on the largest city district ({blocks} × {blocks} blocks)",
